@@ -1,0 +1,156 @@
+"""The linear contact law of TRUBAL (thesis C.1), with Coulomb friction.
+
+Normal force  Fn = kn * overlap  (the total form; TRUBAL's incremental form gives the same for
+linear springs except for the overlap already present at the step a contact forms).
+Shear force   carried from step to step, turned into the current contact plane, incremented
+by -ks * (tangential relative displacement of the contact point) and capped at mu * Fn.
+Optional stiffness-proportional (Rayleigh) damping adds dashpots of coefficient beta*kn (normal)
+and beta*ks (shear) on top of the springs; they are not part of the carried shear force.  The
+explicit dashpot is unstable at TRUBAL's own time step once a sphere has several contacts (the
+manual warns of this), so each dashpot is integrated semi-implicitly against the share of the
+two spheres' mass it acts on:  F = -c v / (1 + c dt (Zi/mi + Zj/mj) g),  with Z the contacts of
+each sphere in the previous step and g = 1 (normal) or 1 + r^2 m / I = 3.5 (shear, which also
+turns the spheres).  For c dt / m << 1 this is the plain Rayleigh dashpot; for stiff dashpots it
+can remove at most the relative velocity, never reverse it.
+
+Forces are "on j from i"; the branch vector d points from i to j.  The stress sum collects
+F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sign).
+"""
+import numba as nb
+import numpy as np
+
+from .periodic import branch_vector
+
+
+@nb.njit(cache=True)
+def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
+                        shear_force, normal_force, sliding,
+                        kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+                        lengths, shear_step, strain_rate, dt,
+                        force, moment, stress_sum):
+    """Accumulate contact forces and moments for one step.
+
+    Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
+    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
+    gdot = 2.0 * strain_rate[3]
+    n_contacts = 0
+    n_sliding = 0
+    worst = 0.0
+    for p in range(first.shape[0]):
+        i = first[p]
+        j = second[p]
+        dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
+        ri = radius[i]
+        rj = radius[j]
+        d2 = dx * dx + dy * dy + dz * dz
+        reach = ri + rj
+        if d2 >= reach * reach:
+            if normal_force[p] != 0.0 or sliding[p] != 0:
+                shear_force[p, 0] = 0.0
+                shear_force[p, 1] = 0.0
+                shear_force[p, 2] = 0.0
+                normal_force[p] = 0.0
+                sliding[p] = 0
+            continue
+        dist = np.sqrt(d2)
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        overlap = reach - dist
+        ti = surface_type[i]
+        tj = surface_type[j]
+        kn = kn_table[ti, tj]
+        ks = ks_table[ti, tj]
+        mu = mu_table[ti, tj]
+        # velocity of j's contact point relative to i's, including the affine field
+        wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
+        wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
+        vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
+        vy = vel[j, 1] - vel[i, 1] + ed22 * dy
+        vz = vel[j, 2] - vel[i, 2] + ed33 * dz
+        # - (wj x rj n) - (wi x ri n)
+        vx -= rj * (wjy * nz - wjz * ny) + ri * (wiy * nz - wiz * ny)
+        vy -= rj * (wjz * nx - wjx * nz) + ri * (wiz * nx - wix * nz)
+        vz -= rj * (wjx * ny - wjy * nx) + ri * (wix * ny - wiy * nx)
+        vn = vx * nx + vy * ny + vz * nz
+        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+        # carried shear force: turn it into the current tangent plane, keep its size
+        sx, sy, sz = shear_force[p, 0], shear_force[p, 1], shear_force[p, 2]
+        old = sx * sx + sy * sy + sz * sz
+        sn = sx * nx + sy * ny + sz * nz
+        sx -= sn * nx
+        sy -= sn * ny
+        sz -= sn * nz
+        if old > 0.0:
+            now = sx * sx + sy * sy + sz * sz
+            if now > 0.0:
+                f = np.sqrt(old / now)
+                sx *= f
+                sy *= f
+                sz *= f
+        sx -= ks * tx * dt
+        sy -= ks * ty * dt
+        sz -= ks * tz * dt
+        fn = kn * overlap
+        limit = mu * fn
+        s2 = sx * sx + sy * sy + sz * sz
+        slide = 0
+        if s2 > limit * limit:
+            f = limit / np.sqrt(s2) if s2 > 0.0 else 0.0
+            sx *= f
+            sy *= f
+            sz *= f
+            slide = 1
+            n_sliding += 1
+        shear_force[p, 0] = sx
+        shear_force[p, 1] = sy
+        shear_force[p, 2] = sz
+        normal_force[p] = fn
+        sliding[p] = slide
+        n_contacts += 1
+        r = overlap / min(ri, rj)
+        if r > worst:
+            worst = r
+        # total force on j
+        fx = fn * nx + sx
+        fy = fn * ny + sy
+        fz = fn * nz + sz
+        if beta > 0.0:
+            share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
+            cn = beta * kn
+            cn = cn * vn / (1.0 + cn * share)
+            cs = beta * ks
+            cs = cs / (1.0 + 3.5 * cs * share)
+            fx -= cn * nx + cs * tx
+            fy -= cn * ny + cs * ty
+            fz -= cn * nz + cs * tz
+            count_next[i] += 1
+            count_next[j] += 1
+        force[j, 0] += fx
+        force[j, 1] += fy
+        force[j, 2] += fz
+        force[i, 0] -= fx
+        force[i, 1] -= fy
+        force[i, 2] -= fz
+        # moments of the tangential part about each centre: both are -r (n x Ft)
+        ftx = fx - (fx * nx + fy * ny + fz * nz) * nx
+        fty = fy - (fx * nx + fy * ny + fz * nz) * ny
+        ftz = fz - (fx * nx + fy * ny + fz * nz) * nz
+        cx = ny * ftz - nz * fty
+        cy = nz * ftx - nx * ftz
+        cz = nx * fty - ny * ftx
+        moment[i, 0] -= ri * cx
+        moment[i, 1] -= ri * cy
+        moment[i, 2] -= ri * cz
+        moment[j, 0] -= rj * cx
+        moment[j, 1] -= rj * cy
+        moment[j, 2] -= rj * cz
+        stress_sum[0, 0] += fx * dx
+        stress_sum[0, 1] += fx * dy
+        stress_sum[0, 2] += fx * dz
+        stress_sum[1, 0] += fy * dx
+        stress_sum[1, 1] += fy * dy
+        stress_sum[1, 2] += fy * dz
+        stress_sum[2, 0] += fz * dx
+        stress_sum[2, 1] += fz * dy
+        stress_sum[2, 2] += fz * dz
+    return n_contacts, n_sliding, worst

@@ -1,0 +1,52 @@
+"""Motion by central differences (thesis C.1.2) with optional mass-proportional damping.
+
+Velocities live at half steps and are relative to the affine strain field; positions move with
+velocity plus the field's velocity at the sphere, so a sphere at rest in the field keeps its
+place relative to the cell.  With damping coefficient alpha (m a = F - alpha m v):
+    v(n+1/2) = [v(n-1/2) (1 - alpha dt/2) + F dt / m] / (1 + alpha dt/2).
+Held (fixed) velocity components are not updated.  Gravity, when switched on, is added to the
+forces before this kernel by the gravity module.
+"""
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
+            alpha, dt, lengths, strain_rate, drift, planar):
+    """Update velocities and positions; return the largest squared drift since the list build."""
+    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
+    gdot = 2.0 * strain_rate[3]
+    c1 = 1.0 - 0.5 * alpha * dt
+    c2 = 1.0 / (1.0 + 0.5 * alpha * dt)
+    worst = 0.0
+    for i in range(pos.shape[0]):
+        am = dt / mass[i]
+        ai = dt / inertia[i]
+        for k in range(3):
+            if has_fixity and fixity[i, k]:
+                continue
+            vel[i, k] = (vel[i, k] * c1 + force[i, k] * am) * c2
+        for k in range(3):
+            if has_fixity and fixity[i, 3 + k]:
+                continue
+            angvel[i, k] = (angvel[i, k] * c1 + moment[i, k] * ai) * c2
+        if planar:
+            vel[i, 2] = 0.0
+            angvel[i, 0] = 0.0
+            angvel[i, 1] = 0.0
+        ux, uy, uz = vel[i, 0] * dt, vel[i, 1] * dt, vel[i, 2] * dt
+        x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
+        pos[i, 0] = x + ux + (ed11 * x + gdot * y) * dt
+        pos[i, 1] = y + uy + ed22 * y * dt
+        pos[i, 2] = z + uz + ed33 * z * dt
+        rotation[i, 0] += angvel[i, 0] * dt
+        rotation[i, 1] += angvel[i, 1] * dt
+        rotation[i, 2] += angvel[i, 2] * dt
+        drift[i, 0] += ux
+        drift[i, 1] += uy
+        drift[i, 2] += uz
+        d2 = drift[i, 0] ** 2 + drift[i, 1] ** 2 + drift[i, 2] ** 2
+        if d2 > worst:
+            worst = d2
+    return worst

@@ -1,0 +1,170 @@
+"""The arrays that make up a scene.
+
+Everything a run needs to continue lives here, as plain numpy arrays and numbers, so that a
+snapshot is a faithful copy and the kernels can take the arrays directly.  Size and surface
+types are 1-based as in TRUBAL; tables are indexed [0..5] and row/column 0 is unused.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+N_TYPES = 5          # size types and surface types run 1..5
+TABLE = N_TYPES + 1  # tables are indexed by type directly
+
+# servo target slots, in the order of the Cycle keywords
+SERVO_S0, SERVO_S1MS2, SERVO_S11, SERVO_S22, SERVO_S33 = range(5)
+SERVO_NAMES = ("S0", "S1MS2", "S11", "S22", "S33")
+
+
+@dataclass
+class Spheres:
+    position: np.ndarray          # (N,3) centres, wrapped into the cell
+    velocity: np.ndarray          # (N,3) velocity relative to the affine strain field
+    angular_velocity: np.ndarray  # (N,3)
+    rotation: np.ndarray          # (N,3) accumulated rotation (no physical meaning, see RESet)
+    radius: np.ndarray            # (N,)
+    mass: np.ndarray              # (N,)
+    inertia: np.ndarray           # (N,) moment of inertia 2/5 m r^2
+    size_type: np.ndarray         # (N,) int64 1..5
+    surface_type: np.ndarray      # (N,) int64 1..5
+    fixity: np.ndarray            # (N,6) uint8: x y z rx ry rz velocities held
+    force: np.ndarray             # (N,3) resultant force of the last step (for printing)
+    moment: np.ndarray            # (N,3)
+
+    @classmethod
+    def empty(cls) -> "Spheres":
+        z3 = np.zeros((0, 3))
+        return cls(z3.copy(), z3.copy(), z3.copy(), z3.copy(), np.zeros(0), np.zeros(0),
+                   np.zeros(0), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                   np.zeros((0, 6), np.uint8), z3.copy(), z3.copy())
+
+    @property
+    def count(self) -> int:
+        return self.radius.shape[0]
+
+    def append(self, position, radius, mass, size_type, surface_type):
+        k = position.shape[0]
+        z3 = np.zeros((k, 3))
+        self.position = np.concatenate([self.position, position])
+        self.velocity = np.concatenate([self.velocity, z3])
+        self.angular_velocity = np.concatenate([self.angular_velocity, z3])
+        self.rotation = np.concatenate([self.rotation, z3])
+        self.radius = np.concatenate([self.radius, np.full(k, radius)])
+        self.mass = np.concatenate([self.mass, np.full(k, mass)])
+        self.inertia = np.concatenate([self.inertia, np.full(k, 0.4 * mass * radius * radius)])
+        self.size_type = np.concatenate([self.size_type, np.full(k, size_type, np.int64)])
+        self.surface_type = np.concatenate([self.surface_type, np.full(k, surface_type, np.int64)])
+        self.fixity = np.concatenate([self.fixity, np.zeros((k, 6), np.uint8)])
+        self.force = np.concatenate([self.force, z3])
+        self.moment = np.concatenate([self.moment, z3])
+
+
+@dataclass
+class Materials:
+    """Per-type properties.  Pair tables are kept symmetric."""
+    radius: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
+    density: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
+    normal_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
+    shear_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
+    friction: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
+
+
+@dataclass
+class Cell:
+    """The periodic cell: three widths, the applied strain rates and the shear step.
+
+    ``strain_rate`` holds ed11, ed22, ed33 (the cell changes size) and ed12, which does not
+    distort the cell: it slides the images across the y faces in x (Lees-Edwards), at the
+    rate 2*ed12*Ly, so that the symmetric velocity gradient equals ed12.
+    """
+    lengths: np.ndarray                   # (3,)
+    strain_rate: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    shear_step: float = 0.0               # x shift of the image above the top y face
+    reference_lengths: np.ndarray = None  # cell when the deck began (strains are against it)
+
+    def __post_init__(self):
+        self.lengths = np.asarray(self.lengths, dtype=np.float64)
+        if self.reference_lengths is None:
+            self.reference_lengths = self.lengths.copy()
+
+    @property
+    def volume(self) -> float:
+        return float(np.prod(self.lengths))
+
+
+@dataclass
+class Damping:
+    """Rayleigh damping as the DAmping command gives it."""
+    critical_fraction: float = 0.0
+    frequency: float = 0.0
+    mass_off: int = 0
+    stiffness_off: int = 0
+
+    @property
+    def mass_coefficient(self) -> float:
+        """alpha in  m a = F - alpha m v.  Full Rayleigh damping shares the critical fraction
+        xi at omega between its two parts: alpha = xi omega, beta = xi / omega, so that
+        alpha/(2 omega) + beta omega/2 = xi at the given frequency (omega = 2 pi freq)."""
+        if self.mass_off or self.critical_fraction <= 0.0 or self.frequency <= 0.0:
+            return 0.0
+        return self.critical_fraction * 2.0 * np.pi * self.frequency
+
+    @property
+    def stiffness_coefficient(self) -> float:
+        """beta in  F_damp = beta k v_rel  (see mass_coefficient)."""
+        if self.stiffness_off or self.critical_fraction <= 0.0 or self.frequency <= 0.0:
+            return 0.0
+        return self.critical_fraction / (2.0 * np.pi * self.frequency)
+
+
+@dataclass
+class Servo:
+    gain: float = 0.0
+    max_strain_rate: float = 0.0
+    mode: int = 0
+
+
+@dataclass
+class Contacts:
+    """Verlet neighbour list in CSR form with the history each pair carries.
+
+    Pairs (i, j) with i < j whose surfaces are within the list range; a pair is a contact
+    while its overlap is positive.  ``shear_force`` is the force on j, carried step to step.
+    """
+    start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
+    first: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    second: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    shear_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    normal_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sliding: np.ndarray = field(default_factory=lambda: np.zeros(0, np.uint8))
+    # displacement of each sphere since the list was built (fluctuating part)
+    drift: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    strain_since_build: float = 0.0
+    skin: float = 0.0
+    valid: bool = False
+
+    @property
+    def count(self) -> int:
+        return int(self.first.shape[0])
+
+
+@dataclass
+class Scene:
+    """One problem: what Start (or Restart) creates and New throws away."""
+    cell: Cell
+    max_spheres: int
+    box_request: int
+    spheres: Spheres = field(default_factory=Spheres.empty)
+    materials: Materials = field(default_factory=Materials)
+    contacts: Contacts = field(default_factory=Contacts)
+    damping: Damping = field(default_factory=Damping)
+    servo: Servo = field(default_factory=Servo)
+    time_step_fraction: float = 0.05
+    gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    time: float = 0.0
+    cycle: int = 0
+    # last measured stress (tension positive) and the strain rates the servo left
+    stress: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    rng_state: dict = None

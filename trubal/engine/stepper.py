@@ -1,0 +1,107 @@
+"""The compiled step loop: one call runs many steps, with the servo inside.
+
+Each step: contact forces (the contact-law kernel), body forces (only when switched on),
+the cell stress, the servo, motion, and the cell's own deformation.  The loop returns early when
+the neighbour list must be rebuilt or when the state stops making physical sense, so the Python
+driver only acts at those points and at the chunk boundaries it asks for.
+
+Adding an effect: write its kernel in a module of its own and call it here behind its switch.
+"""
+import numba as nb
+import numpy as np
+
+from .contact_linear import linear_contact_pass
+from .gravity import add_gravity
+from .motion import advance
+from .periodic import wrap_positions
+from .servo import servo_update
+
+LAW_LINEAR = 0
+
+STATUS_DONE = 0
+STATUS_REBUILD = 1
+STATUS_NONFINITE = 2
+STATUS_OVERLAP = 3
+
+# indices into the `cell_scalars` array
+CELL_SHEAR_STEP, CELL_TIME, CELL_STRAIN_SINCE_BUILD = 0, 1, 2
+# indices into the `stats` array filled by the loop
+STAT_CONTACTS, STAT_SLIDING, STAT_WORST_OVERLAP = 0, 1, 2
+
+
+@nb.njit(cache=True)
+def run_steps(max_steps, dt,
+              pos, vel, angvel, rotation, radius, mass, inertia, surface_type, fixity, force, moment,
+              first, second, shear_force, normal_force, sliding, drift,
+              kn_table, ks_table, mu_table, law,
+              lengths, cell_scalars, strain_rate,
+              servo_values, servo_active, servo_gain, servo_max_rate, servo_mode,
+              alpha, beta, gravity, has_gravity, has_fixity, planar,
+              skin, pair_reach, overlap_limit, stress, stats):
+    stress_sum = np.zeros((3, 3))
+    any_servo = False
+    for k in range(servo_active.shape[0]):
+        if servo_active[k]:
+            any_servo = True
+    # contacts per sphere, needed only by the stiffness-proportional dashpots
+    n = pos.shape[0]
+    count_prev = np.zeros(n if beta > 0.0 else 0, np.int64)
+    count_next = np.zeros(n if beta > 0.0 else 0, np.int64)
+    if beta > 0.0:
+        for p in range(first.shape[0]):
+            if normal_force[p] > 0.0:
+                count_prev[first[p]] += 1
+                count_prev[second[p]] += 1
+    steps = 0
+    status = STATUS_DONE
+    while steps < max_steps:
+        force[:, :] = 0.0
+        moment[:, :] = 0.0
+        stress_sum[:, :] = 0.0
+        shear_step = cell_scalars[CELL_SHEAR_STEP]
+        n_c, n_s, worst = linear_contact_pass(
+            pos, vel, angvel, radius, surface_type, first, second,
+            shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+            mass, count_prev, count_next,
+            lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
+        if beta > 0.0:
+            count_prev, count_next = count_next, count_prev
+            count_next[:] = 0
+        if has_gravity:
+            add_gravity(force, mass, gravity)
+        volume = lengths[0] * lengths[1] * lengths[2]
+        for a in range(3):
+            for b in range(3):
+                stress[a, b] = -0.5 * (stress_sum[a, b] + stress_sum[b, a]) / volume
+        stats[STAT_CONTACTS] = n_c
+        stats[STAT_SLIDING] = n_s
+        stats[STAT_WORST_OVERLAP] = worst
+        if not np.isfinite(stress[0, 0] + stress[1, 1] + stress[2, 2] + stress[0, 1]):
+            status = STATUS_NONFINITE
+            break
+        if worst > overlap_limit:
+            status = STATUS_OVERLAP
+            break
+        if any_servo:
+            servo_update(stress, strain_rate, servo_values, servo_active, servo_gain,
+                         servo_max_rate, servo_mode)
+        max_drift2 = advance(pos, vel, angvel, rotation, mass, inertia, force, moment,
+                             fixity, has_fixity, alpha, dt, lengths, strain_rate, drift, planar)
+        # the cell deforms with the same rates the spheres just followed
+        gdot = 2.0 * strain_rate[3]
+        shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt
+        lengths[0] *= 1.0 + strain_rate[0] * dt
+        lengths[1] *= 1.0 + strain_rate[1] * dt
+        lengths[2] *= 1.0 + strain_rate[2] * dt
+        shear_step -= lengths[0] * np.floor(shear_step / lengths[0])
+        cell_scalars[CELL_SHEAR_STEP] = shear_step
+        wrap_positions(pos, lengths, shear_step)
+        cell_scalars[CELL_TIME] += dt
+        cell_scalars[CELL_STRAIN_SINCE_BUILD] += (abs(strain_rate[0]) + abs(strain_rate[1])
+                                                  + abs(strain_rate[2]) + abs(gdot)) * dt
+        steps += 1
+        # a pair outside the list could now be within reach: rebuild before the next step
+        if 2.0 * np.sqrt(max_drift2) + cell_scalars[CELL_STRAIN_SINCE_BUILD] * pair_reach > skin:
+            status = STATUS_REBUILD
+            break
+    return steps, status

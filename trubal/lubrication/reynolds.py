@@ -1,0 +1,561 @@
+"""Direct finite-difference solution of the Reynolds equation for a pair.
+
+Frame: z is the unit vector from the centre of sphere 1 to the centre of
+sphere 2, x and y span the plane normal to it.  Sphere 1's surface is
+z = -r^2/(2 R1), sphere 2's is z = h0 + r^2/(2 R2), so the film is
+h = h0 + r^2/(2 R*) (flattened to hmin inside radius ac when h0 < hmin).
+The pressure obeys
+
+    div(h^3 grad p) = 6 eta div(U h) + 12 eta dh/dt
+
+on the projected disc r < r0 = (R1+R2)/4 with p = 0 on the rim, where U is
+the sum of the two surface velocities in the plane (entrainment velocity).
+
+Two discretisations on the same (n+1) x (n+1) node grid (spacing 2 r0/n):
+
+* conservative (method 1, default): face fluxes h^3 dp/dn with h evaluated
+  analytically at the face centre, Shortley-Weller arms to the circle for
+  nodes next to the rim (second order), Couette fluxes U h at the same faces;
+  red-black SOR (projected for cavitation), relative-residual stopping.
+* thesis (method 2): h^3 lap p + grad(h^3).grad p = RHS with central
+  differences and the same unequal arms (the LUB listing), lexicographic
+  Gauss-Seidel, stop when max |dp| < 0.01, post-hoc clipping of p < 0.
+
+See docs/lubrication.md for the derivations and the sign conventions.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .closed_form import film_geometry, squeeze_force
+from .constants import (CAV_AUTO, CAV_NONE, CAV_POSTHOC, CAV_PROJECTED,
+                        KIN_THESIS, M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS,
+                        P_CAV, P_HMAX, P_HMIN, P_KIN, P_MAX_ITER, P_OMEGA,
+                        P_RIM_C0, P_RIM_C2, P_RIM_CX, P_RIM_CY,
+                        P_THESIS_COSPHI, P_THESIS_TOL, P_TOL, P_WARM,
+                        ST_BAD_INPUT, ST_CAP, ST_INACTIVE, ST_OK, W_FIELDS,
+                        W_HEADER, default_params, work_size, METHOD_NAMES)
+from .dbkernel import db_lookup
+
+
+@njit(cache=True, inline="always")
+def _h(x, y, h0, rstar, ac, hmin):
+    rr = x * x + y * y
+    if ac <= 0.0:
+        return h0 + 0.5 * rr / rstar
+    a2 = ac * ac
+    if rr <= a2:
+        return hmin
+    return hmin + 0.5 * (rr - a2) / rstar
+
+
+@njit(cache=True, inline="always")
+def _usum(x, y, kin, r1, r2, ux, uy, wx1, wy1, wx2, wy2):
+    """Sum of the two surface velocities (x and y components) at (x, y)."""
+    if kin == KIN_THESIS:
+        rr = x * x + y * y
+        l1 = r1 - 0.5 * rr / r1
+        l2 = -r2 + 0.5 * rr / r2
+        return (wy1 * l1 + ux + wy2 * l2, -wx1 * l1 + uy - wx2 * l2)
+    f = (r2 - r1) / (r1 + r2)
+    return (r1 * wy1 - r2 * wy2 + f * ux, -r1 * wx1 + r2 * wx2 + f * uy)
+
+
+@njit(cache=True, inline="always")
+def _dhdt(x, y, kin, w, wx1, wy1, wx2, wy2):
+    """Rate of change of the local film thickness used as squeeze source."""
+    if kin == KIN_THESIS:
+        # thesis: difference of the rigid-body normal surface velocities
+        return w + y * (wx2 - wx1) - x * (wy2 - wy1)
+    return w
+
+
+@njit(cache=True, inline="always")
+def _div_usum(x, y, kin, r1, r2, wx1, wy1, wx2, wy2):
+    """d(u1+u2)/dx + d(v1+v2)/dy (zero for consistent kinematics)."""
+    if kin == KIN_THESIS:
+        return -x * wy1 / r1 + x * wy2 / r2 + y * wx1 / r1 - y * wx2 / r2
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def _grad_h(x, y, rstar, ac):
+    if ac > 0.0 and x * x + y * y <= ac * ac:
+        return 0.0, 0.0
+    return x / rstar, y / rstar
+
+
+@njit(cache=True)
+def _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w, ux, uy,
+              wx1, wy1, wx2, wy2, eta, kin, rim, work):
+    """Fill the stencil fields in work; return the number of unknowns and
+    |B|_2.  Equation at node P:  D p_P - sum C_nb p_nb = B."""
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    oE = oP + nn
+    oW = oE + nn
+    oN = oW + nn
+    oS = oN + nn
+    oD = oS + nn
+    oB = oD + nn
+    dx = 2.0 * r0 / n
+    rr0 = r0 * r0
+    inside_lim = rr0 * (1.0 - 1e-12)
+    nunk = 0
+    bnorm = 0.0
+    for i in range(m):
+        y = -r0 + i * dx
+        for j in range(m):
+            x = -r0 + j * dx
+            k = i * m + j
+            work[oE + k] = 0.0
+            work[oW + k] = 0.0
+            work[oN + k] = 0.0
+            work[oS + k] = 0.0
+            work[oB + k] = 0.0
+            if x * x + y * y >= inside_lim:
+                work[oD + k] = 0.0
+                continue
+            nunk += 1
+            # arms to the four neighbours or to the circle
+            xe = x + dx
+            ge = xe * xe + y * y >= inside_lim
+            aE = math.sqrt(rr0 - y * y) - x if ge else dx
+            xw = x - dx
+            gw = xw * xw + y * y >= inside_lim
+            aW = x + math.sqrt(rr0 - y * y) if gw else dx
+            yn = y + dx
+            gn = x * x + yn * yn >= inside_lim
+            aN = math.sqrt(rr0 - x * x) - y if gn else dx
+            ys = y - dx
+            gs = x * x + ys * ys >= inside_lim
+            aS = y + math.sqrt(rr0 - x * x) if gs else dx
+            if aE < 1e-9 * dx:
+                aE = 1e-9 * dx
+            if aW < 1e-9 * dx:
+                aW = 1e-9 * dx
+            if aN < 1e-9 * dx:
+                aN = 1e-9 * dx
+            if aS < 1e-9 * dx:
+                aS = 1e-9 * dx
+            mx = 0.5 * (aE + aW)
+            my = 0.5 * (aN + aS)
+            if scheme == M_DIRECT:
+                he = _h(x + 0.5 * aE, y, h0, rstar, ac, hmin)
+                hw = _h(x - 0.5 * aW, y, h0, rstar, ac, hmin)
+                hn = _h(x, y + 0.5 * aN, h0, rstar, ac, hmin)
+                hs = _h(x, y - 0.5 * aS, h0, rstar, ac, hmin)
+                cE = he * he * he / (aE * mx)
+                cW = hw * hw * hw / (aW * mx)
+                cN = hn * hn * hn / (aN * my)
+                cS = hs * hs * hs / (aS * my)
+                ue, _ = _usum(x + 0.5 * aE, y, kin, r1, r2, ux, uy,
+                              wx1, wy1, wx2, wy2)
+                uw, _ = _usum(x - 0.5 * aW, y, kin, r1, r2, ux, uy,
+                              wx1, wy1, wx2, wy2)
+                _, vn = _usum(x, y + 0.5 * aN, kin, r1, r2, ux, uy,
+                              wx1, wy1, wx2, wy2)
+                _, vs = _usum(x, y - 0.5 * aS, kin, r1, r2, ux, uy,
+                              wx1, wy1, wx2, wy2)
+                rhs = 6.0 * eta * ((ue * he - uw * hw) / mx
+                                   + (vn * hn - vs * hs) / my) \
+                    + 12.0 * eta * _dhdt(x, y, kin, w, wx1, wy1, wx2, wy2)
+            else:
+                hp = _h(x, y, h0, rstar, ac, hmin)
+                a1 = hp * hp * hp
+                gx, gy = _grad_h(x, y, rstar, ac)
+                a2 = 3.0 * hp * hp * gx
+                a3 = 3.0 * hp * hp * gy
+                sx = aE + aW
+                sy = aN + aS
+                cE = 2.0 * a1 / (aE * sx) + a2 / sx
+                cW = 2.0 * a1 / (aW * sx) - a2 / sx
+                cN = 2.0 * a1 / (aN * sy) + a3 / sy
+                cS = 2.0 * a1 / (aS * sy) - a3 / sy
+                us, vs_ = _usum(x, y, kin, r1, r2, ux, uy, wx1, wy1, wx2, wy2)
+                rhs = 6.0 * eta * (us * gx + vs_ * gy + hp * _div_usum(
+                    x, y, kin, r1, r2, wx1, wy1, wx2, wy2)) \
+                    + 12.0 * eta * _dhdt(x, y, kin, w, wx1, wy1, wx2, wy2)
+            # the D p - sum C p = B form: B = -rhs (+ ghost data)
+            b = -rhs
+            c0 = rim[0]
+            c2 = rim[1]
+            cxr = rim[2]
+            cyr = rim[3]
+            hasrim = c0 != 0.0 or c2 != 0.0 or cxr != 0.0 or cyr != 0.0
+            if ge:
+                if hasrim:
+                    xb = x + aE
+                    hb = _h(xb, y, h0, rstar, ac, hmin)
+                    b += cE * (c0 + (c2 + cxr * xb + cyr * y) / (hb * hb))
+            else:
+                work[oE + k] = cE
+            if gw:
+                if hasrim:
+                    xb = x - aW
+                    hb = _h(xb, y, h0, rstar, ac, hmin)
+                    b += cW * (c0 + (c2 + cxr * xb + cyr * y) / (hb * hb))
+            else:
+                work[oW + k] = cW
+            if gn:
+                if hasrim:
+                    yb = y + aN
+                    hb = _h(x, yb, h0, rstar, ac, hmin)
+                    b += cN * (c0 + (c2 + cxr * x + cyr * yb) / (hb * hb))
+            else:
+                work[oN + k] = cN
+            if gs:
+                if hasrim:
+                    yb = y - aS
+                    hb = _h(x, yb, h0, rstar, ac, hmin)
+                    b += cS * (c0 + (c2 + cxr * x + cyr * yb) / (hb * hb))
+            else:
+                work[oS + k] = cS
+            work[oD + k] = cE + cW + cN + cS
+            work[oB + k] = b
+            bnorm += b * b
+    return nunk, math.sqrt(bnorm)
+
+
+@njit(cache=True, inline="always")
+def _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB):
+    s = work[oB + k]
+    ce = work[oE + k]
+    if ce != 0.0:
+        s += ce * work[oP + k + 1]
+    cw = work[oW + k]
+    if cw != 0.0:
+        s += cw * work[oP + k - 1]
+    cn = work[oN + k]
+    if cn != 0.0:
+        s += cn * work[oP + k + m]
+    cs = work[oS + k]
+    if cs != 0.0:
+        s += cs * work[oP + k - m]
+    return s / work[oD + k]
+
+
+@njit(cache=True)
+def _residual(work, n, project):
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    oE = oP + nn
+    oW = oE + nn
+    oN = oW + nn
+    oS = oN + nn
+    oD = oS + nn
+    oB = oD + nn
+    acc = 0.0
+    for k in range(nn):
+        d = work[oD + k]
+        if d == 0.0:
+            continue
+        r = d * (_gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
+                 - work[oP + k])
+        if project and work[oP + k] <= 0.0 and r < 0.0:
+            r = 0.0      # active constraint p = 0 with L p - B >= 0
+        acc += r * r
+    return math.sqrt(acc)
+
+
+@njit(cache=True)
+def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
+    """Red-black (projected) SOR; returns (sweeps, relative residual)."""
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    oE = oP + nn
+    oW = oE + nn
+    oN = oW + nn
+    oS = oN + nn
+    oD = oS + nn
+    oB = oD + nn
+    it = 0
+    res = _residual(work, n, project) / bnorm
+    check = 1
+    while res > tol and it < max_iter:
+        for colour in range(2):
+            for i in range(m):
+                j0 = (i + colour) & 1
+                base = i * m
+                for j in range(j0, m, 2):
+                    k = base + j
+                    if work[oD + k] == 0.0:
+                        continue
+                    g = _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
+                    v = work[oP + k] + omega * (g - work[oP + k])
+                    if project and v < 0.0:
+                        v = 0.0
+                    work[oP + k] = v
+        it += 1
+        if it % check == 0 or it >= max_iter:
+            res = _residual(work, n, project) / bnorm
+            # checking costs one sweep: check less often when far away
+            check = 1 if res < 100.0 * tol else 4
+    return it, res
+
+
+@njit(cache=True)
+def _solve_thesis_gs(work, n, tol_change, max_iter):
+    """Lexicographic Gauss-Seidel, stop when max |dp| < tol_change."""
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    oE = oP + nn
+    oW = oE + nn
+    oN = oW + nn
+    oS = oN + nn
+    oD = oS + nn
+    oB = oD + nn
+    it = 0
+    while it < max_iter:
+        change = 0.0
+        for k in range(nn):
+            if work[oD + k] == 0.0:
+                continue
+            g = _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
+            d = abs(g - work[oP + k])
+            if d > change:
+                change = d
+            work[oP + k] = g
+        it += 1
+        if change < tol_change:
+            break
+    return it, change
+
+
+@njit(cache=True)
+def _integrate(work, n, r0, ac, rstar, scheme, clip, cosphi):
+    """Integrate p into (fz, fx, fy); fx, fy are the thesis's components
+    -(1/r0) * integral of p x (resp. p y) over the curved (non-flat) part."""
+    m = n + 1
+    oP = W_HEADER
+    dx = 2.0 * r0 / n
+    rr0 = r0 * r0
+    lim = rr0 * (1.0 - 1e-12)
+    a2 = ac * ac
+    fz = 0.0
+    fx = 0.0
+    fy = 0.0
+    if scheme == M_THESIS:
+        # the listing: node sum times dx^2 over nodes inside the circle
+        for i in range(m):
+            y = -r0 + i * dx
+            for j in range(m):
+                x = -r0 + j * dx
+                rr = x * x + y * y
+                if rr > rr0:
+                    continue
+                p = work[oP + i * m + j]
+                if clip and p < 0.0:
+                    p = 0.0
+                f = p * dx * dx
+                if ac > 0.0 and rr <= a2:
+                    fz += f
+                else:
+                    wz = 1.0
+                    if cosphi:
+                        wz = math.sqrt(max(0.0, 1.0 - rr / rr0))
+                    fz += f * wz
+                    fx -= f * x / r0
+                    fy -= f * y / r0
+        return fz, fx, fy
+    # conservative: tensor trapezoid with exact end pieces to the circle
+    for i in range(m):
+        y = -r0 + i * dx
+        if y * y >= lim:
+            continue
+        # row weight: distance to previous/next row or to the circle
+        yl = y - dx
+        yu = y + dx
+        below = yl if yl * yl < lim else -r0
+        above = yu if yu * yu < lim else r0
+        wy = 0.5 * (above - below)
+        c = math.sqrt(rr0 - y * y)
+        gz = 0.0
+        gx = 0.0
+        gy = 0.0
+        for j in range(m):
+            x = -r0 + j * dx
+            if x * x + y * y >= lim:
+                continue
+            xl = x - dx
+            xr = x + dx
+            left = xl if xl * xl + y * y < lim else -c
+            right = xr if xr * xr + y * y < lim else c
+            wx = 0.5 * (right - left)
+            p = work[oP + i * m + j]
+            if clip and p < 0.0:
+                p = 0.0
+            rr = x * x + y * y
+            if ac > 0.0 and rr <= a2:
+                gz += wx * p
+            else:
+                wz = 1.0
+                if cosphi:
+                    wz = math.sqrt(max(0.0, 1.0 - rr / rr0))
+                gz += wx * p * wz
+                gx -= wx * p * x / r0
+                gy -= wx * p * y / r0
+        fz += wy * gz
+        fx += wy * gx
+        fy += wy * gy
+    return fz, fx, fy
+
+
+@njit(cache=True)
+def solve_field(scheme, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, n,
+                params, work):
+    """Solve one pair with scheme M_DIRECT or M_THESIS on an n x n grid.
+
+    The pressure field is left in work[W_HEADER : W_HEADER + (n+1)^2]
+    (row i = y index, column j = x index, x_j = -r0 + j*2r0/n).
+    Returns (fz, fx, fy, iterations, residual, status).  For the thesis
+    scheme 'residual' is the last max |dp| between sweeps."""
+    if n < 2 or work.shape[0] < W_HEADER + W_FIELDS * (n + 1) * (n + 1) \
+            or r1 <= 0.0 or r2 <= 0.0:
+        return 0.0, 0.0, 0.0, 0, 0.0, ST_BAD_INPUT
+    hmin = params[P_HMIN]
+    hmax = params[P_HMAX]
+    if h0 > hmax:
+        return 0.0, 0.0, 0.0, 0, 0.0, ST_INACTIVE
+    rstar, r0, ac = film_geometry(r1, r2, h0, hmin)
+    if h0 <= 0.0 and ac <= 0.0:
+        return 0.0, 0.0, 0.0, 0, 0.0, ST_BAD_INPUT   # needs hmin > 0
+    kin = int(params[P_KIN])
+    cav = int(params[P_CAV])
+    if cav == CAV_AUTO:
+        cav = CAV_PROJECTED if scheme == M_DIRECT else CAV_POSTHOC
+    rim = np.empty(4)
+    rim[0] = params[P_RIM_C0]
+    rim[1] = params[P_RIM_C2]
+    rim[2] = params[P_RIM_CX]
+    rim[3] = params[P_RIM_CY]
+    nunk, bnorm = _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w,
+                            ux, uy, wx1, wy1, wx2, wy2, eta, kin, rim, work)
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    warm = params[P_WARM] != 0.0 and work[2] == 1.0 and work[0] == n \
+        and work[1] == r0
+    if not warm:
+        for k in range(nn):
+            work[oP + k] = 0.0
+    elif cav == CAV_PROJECTED and scheme == M_DIRECT:
+        for k in range(nn):
+            if work[oP + k] < 0.0:
+                work[oP + k] = 0.0
+    for k in range(nn):
+        if work[oP + 5 * nn + k] == 0.0:   # D == 0: outside the disc
+            work[oP + k] = 0.0
+    work[0] = n
+    work[1] = r0
+    work[2] = 1.0
+    if bnorm == 0.0:
+        for k in range(nn):
+            work[oP + k] = 0.0
+        return 0.0, 0.0, 0.0, 0, 0.0, ST_OK
+    max_iter = int(params[P_MAX_ITER])
+    status = ST_OK
+    if scheme == M_DIRECT:
+        omega = params[P_OMEGA]
+        if omega <= 0.0:
+            omega = 2.0 / (1.0 + math.sin(math.pi / n))
+        it, res = _solve_sor(work, n, omega, cav == CAV_PROJECTED,
+                             params[P_TOL], bnorm, max_iter)
+        if res > params[P_TOL]:
+            status |= ST_CAP
+    else:
+        it, res = _solve_thesis_gs(work, n, params[P_THESIS_TOL], max_iter)
+        if res >= params[P_THESIS_TOL]:
+            status |= ST_CAP
+    clip = cav != CAV_NONE
+    fz, fx, fy = _integrate(work, n, r0, ac, rstar, scheme, clip,
+                            params[P_THESIS_COSPHI] != 0.0)
+    return fz, fx, fy, it, res, status
+
+
+@njit(cache=True)
+def pair_force(method, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, grid,
+               params, work):
+    """Lubrication force on sphere 2 in the local frame (see module doc).
+
+    method: M_CLOSED (0), M_DIRECT (1), M_THESIS (2), M_DATABASE (3).
+    For M_DIRECT / M_THESIS, work needs work_size(grid) float64 entries (the
+    pressure field and scratch; keep one per pair for warm starts).  For
+    M_DATABASE, work is the packed table (Database.packed).  M_CLOSED ignores
+    work.  Returns (fz, fx, fy, iterations, residual, status)."""
+    if h0 > params[P_HMAX]:
+        return 0.0, 0.0, 0.0, 0, 0.0, ST_INACTIVE
+    if method == M_CLOSED:
+        cav = int(params[P_CAV]) != CAV_NONE
+        fz = squeeze_force(r1, r2, h0, w, eta, params[P_HMIN],
+                           params[P_HMAX], cav)
+        return fz, 0.0, 0.0, 0, 0.0, ST_OK
+    if method == M_DIRECT or method == M_THESIS:
+        return solve_field(method, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2,
+                           eta, grid, params, work)
+    if method == M_DATABASE:
+        fz, st = db_lookup(work, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2,
+                           eta, params)
+        return fz, 0.0, 0.0, 0, 0.0, st
+    return 0.0, 0.0, 0.0, 0, 0.0, ST_BAD_INPUT
+
+
+# --- plain Python wrapper ---------------------------------------------------
+
+@dataclass
+class PairSolution:
+    fz: float
+    fx: float
+    fy: float
+    iterations: int
+    residual: float
+    status: int
+    method: str
+    grid: int
+    r0: float
+    pressure: np.ndarray | None   # (grid+1, grid+1), row = y, col = x
+    x: np.ndarray | None          # node coordinates (same along y)
+
+    @property
+    def capped(self):
+        return bool(self.status & ST_CAP)
+
+
+def solve_pair(r1=10.0, r2=10.0, h0=0.5, w=-1.0, ux=0.0, uy=0.0, wx1=0.0,
+               wy1=0.0, wx2=0.0, wy2=0.0, eta=1.0, method="direct", grid=20,
+               params=None, work=None, database=None, **param_kw):
+    """Solve one pair and return a :class:`PairSolution` (Python level).
+
+    ``method`` is a name ("closed", "direct", "thesis", "database") or code.
+    Extra keywords go to :func:`default_params` when params is None.
+    """
+    code = METHOD_NAMES[method] if isinstance(method, str) else int(method)
+    name = {v: k for k, v in METHOD_NAMES.items()}[code]
+    if params is None:
+        params = default_params(**param_kw)
+    if code == M_DATABASE:
+        if database is None:
+            from .database import get_database
+            database = get_database()
+        work = database.packed()
+    elif work is None:
+        work = np.zeros(work_size(grid))
+    fz, fx, fy, it, res, st = pair_force(code, r1, r2, h0, w, ux, uy, wx1,
+                                         wy1, wx2, wy2, eta, grid, params,
+                                         work)
+    pressure = None
+    xs = None
+    r0 = film_geometry(r1, r2, h0, params[P_HMIN])[1]
+    if code in (M_DIRECT, M_THESIS) and not st & (ST_INACTIVE | ST_BAD_INPUT):
+        m = grid + 1
+        pressure = work[W_HEADER:W_HEADER + m * m].reshape(m, m).copy()
+        xs = -r0 + np.arange(m) * (2.0 * r0 / grid)
+    return PairSolution(float(fz), float(fx), float(fy), int(it), float(res),
+                        int(st), name, int(grid), float(r0), pressure, xs)
