@@ -393,3 +393,27 @@ class Simulation:
             "shear_step": cell.shear_step,
             "width_x": cell.lengths[0], "width_y": cell.lengths[1], "width_z": cell.lengths[2],
         }
+
+    # ----- snapshots ----------------------------------------------------------------------
+    def save(self, path, extra_meta=None):
+        from . import snapshot
+        meta = {"rng": self.rng.bit_generator.state, "planar": self.planar}
+        meta.update(extra_meta or {})
+        snapshot.save(path, self.scene, {"meta": meta})
+
+    @classmethod
+    def from_snapshot(cls, path):
+        """Returns (simulation, extra metadata) or raises snapshot.SnapshotError."""
+        from . import snapshot
+        scene, extra = snapshot.load(path)
+        sim = cls.__new__(cls)
+        sim.scene = scene
+        sim.rng = np.random.Generator(np.random.PCG64())
+        try:
+            sim.rng.bit_generator.state = extra["meta"]["rng"]
+        except (KeyError, TypeError, ValueError):
+            raise snapshot.SnapshotError(f"{path}: its random-number state is damaged") from None
+        sim.planar = bool(extra["meta"].get("planar", False))
+        sim.box_note = ""
+        sim._layout = None
+        return sim, extra["meta"]

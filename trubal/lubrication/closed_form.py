@@ -198,7 +198,7 @@ def implicit_normal_gap_update(r1, r2, m_eff, h, w, a_other, dt, eta, hmin,
 
     Unknowns: h' (new gap) and w' (new dh/dt) with
         h' = h + dt w'                          (position update)
-        w' = w + dt a_other - (Phi(h) - Phi(h'))/m_eff   when approaching
+        w' = w + dt a_other + (Phi(h) - Phi(h'))/m_eff   when approaching
     Phi is :func:`squeeze_primitive`.  The root is unique (the residual is
     monotone in h') and lies in [h + dt w*, h] with w* = w + dt a_other, so
     the gap never jumps past the stopping point and the film never pulls.
@@ -217,11 +217,11 @@ def implicit_normal_gap_update(r1, r2, m_eff, h, w, a_other, dt, eta, hmin,
     hi = h
     if hmin <= 0.0 and lo <= 0.0:
         lo = 1e-12 * max(h, 1e-300)
-    # residual f(x) = x - h - dt*(wstar - (phi_h - Phi(x))/m_eff); increasing
+    # residual f(x) = x - h - dt*(wstar + (phi_h - Phi(x))/m_eff); increasing
     x = 0.5 * (lo + hi)
     for it in range(200):
         phx = squeeze_primitive(r1, r2, x, eta, hmin, hmax)
-        f = x - h - dt * (wstar - (phi_h - phx) / m_eff)
+        f = x - h - dt * (wstar + (phi_h - phx) / m_eff)
         if f > 0.0:
             hi = x
         else:

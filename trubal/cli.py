@@ -1,0 +1,66 @@
+"""The `trubal` command line."""
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from . import __version__
+
+
+@click.group(invoke_without_command=True)
+@click.version_option(__version__, prog_name="trubal")
+@click.pass_context
+def main(ctx):
+    """trubal: DEM of spheres in a periodic cell, driven by TRUBAL 1.51 commands.
+
+    With no subcommand, opens the interactive session."""
+    if ctx.invoked_subcommand is None:
+        from .repl import run_repl
+        sys.exit(run_repl())
+
+
+@main.command()
+@click.argument("decks", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--strict", is_flag=True, help="Treat a line that is no command as an error.")
+@click.option("--quiet", "-q", is_flag=True, help="Print only warnings and errors.")
+@click.option("--history-every", default=50, show_default=True,
+              help="Cycles between regular history rows.")
+@click.option("--output-dir", type=click.Path(file_okay=False), default=".",
+              help="Folder for histories, snapshots and TRUBAL.OUT (default: here).")
+def run(decks, strict, quiet, history_every, output_dir):
+    """Run decks in order, as separate TRUBAL runs in one folder.
+
+    Exit status: 0 done, 2 an error in a deck, 3 the run became unstable, 130 interrupted."""
+    from .batch import run_deck
+    from .session import Options
+    os.makedirs(output_dir, exist_ok=True)
+    opts = Options(history_every=history_every, workdir=output_dir)
+    out = open(os.devnull, "w") if quiet else sys.stdout
+    for deck in decks:
+        code = run_deck(deck, strict=strict, options=opts, out=out)
+        if code:
+            sys.exit(code)
+
+
+@main.command("help")
+@click.argument("word", required=False, default="")
+def help_cmd(word):
+    """Show the command list, or the page of one command."""
+    from .help import help_text
+    click.echo(help_text(word))
+
+
+def _register_optional():
+    try:
+        from .lubrication.calculator import lub_command
+    except ImportError:
+        return
+    main.add_command(lub_command, "lub")
+
+
+_register_optional()
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,99 @@
+"""The table of commands: every word of the TRUBAL 1.51 manual plus trubal's extensions.
+
+Each entry says how the command is written.  What a command does lives in trubal/session.py
+(and its page in commands/); ``available=False`` marks a command that is recognised but not yet
+implemented, which the session answers with a clear message.
+"""
+from __future__ import annotations
+
+from .syntax import Command, InputError, Param, Spec, parse_tokens, resolve, tokenize
+
+R, I, T = "real", "int", "text"
+
+
+def P(name, kind=R, optional=False, default=None):
+    return Param(name, kind, optional, default)
+
+
+SPECS = [
+    Spec("Start", [P("xmax"), P("ymax"), P("zmax"), P("nbox", I), P("nball", I),
+                   P("nwall", I, True, 0)], flags=("Log",),
+         usage="Start xmax ymax zmax nbox nball nwall [Log]"),
+    Spec("Restart", [P("file", T, True, "SAVE.SAV")], usage="Restart [file]"),
+    Spec("SAve", [P("file", T, True, "SAVE.SAV")], usage="SAve [file]"),
+    Spec("New", usage="New"),
+    Spec("Stop", usage="Stop"),
+    Spec("RAdius", [P("r"), P("isize", I)], usage="RAdius r isize"),
+    Spec("Density", [P("d"), P("isize", I)], usage="Density d isize"),
+    Spec("Normal", [P("akn"), P("isurf", I), P("jsurf", I)], usage="Normal akn isurf jsurf"),
+    Spec("SHear", [P("aks"), P("isurf", I), P("jsurf", I)], usage="SHear aks isurf jsurf"),
+    Spec("FRiction", [P("amu"), P("isurf", I), P("jsurf", I)],
+         usage="FRiction amu isurf jsurf"),
+    Spec("DAmping", [P("frac"), P("freq"), P("imass", I), P("istiff", I)],
+         usage="DAmping frac freq imass istiff"),
+    Spec("FRAction", [P("f")], usage="FRAction f"),
+    Spec("GRID", [P("ed11"), P("ed22"), P("ed33"), P("ed12", R, True, 0.0),
+                  P("ed23", R, True, 0.0), P("ed31", R, True, 0.0)],
+         usage="GRID ed11 ed22 ed33 ed12 ed23 ed31"),
+    Spec("GAIN", [P("g"), P("edmax")], usage="GAIN g edmax"),
+    Spec("Mode", [P("n", I)], usage="Mode n   (0 or 1)"),
+    Spec("Cycle", [P("n", I)], keywords={k: P(k) for k in ("S0", "S1MS2", "S11", "S22", "S33",
+                                                          "RING")},
+         usage="Cycle n [S0 v] [S1MS2 v] [S11 v] [S22 v] [S33 v] [RING v]"),
+    Spec("GENerate", [P("n", I), P("isize", I), P("isurf", I)],
+         usage="GENerate n isize isurf   or   GENerate Seed n",
+         alternative=Spec("GENerate", [P("n", I)], usage="GENerate Seed n", lead="Seed")),
+    Spec("PRint", items=("Balls", "CHist", "Contacts", "Entries", "Grid", "Info", "Map",
+                         "Partitions", "Stress"),
+         item_flags={"Contacts": ("All", "Gap")},
+         usage="PRint item [item ...]   items: Balls CHist Contacts [All] [Gap] Entries Grid "
+               "Info Map Partitions Stress"),
+    Spec("Log", choice=("On", "OFF"), usage="Log On | Log OFF"),
+    # recognised, implemented by the command-set work
+    Spec("CReat", [P("x"), P("y"), P("z"), P("isize", I), P("isurf", I)],
+         usage="CReat x y z isize isurf", available=False),
+    Spec("Fix", [P("ix", I), P("iy", I), P("iz", I), P("irx", I), P("iry", I), P("irz", I),
+                 P("iadd", T)], usage="Fix ix iy iz irx iry irz iadd|All", available=False),
+    Spec("Zero", usage="Zero", available=False),
+    Spec("RESet", usage="RESet", available=False),
+    Spec("GRAvity", [P("gx"), P("gy"), P("gz")], usage="GRAvity gx gy gz", available=False),
+    Spec("HERTZ", [P("gmod"), P("poiss"), P("isize", I)], usage="HERTZ gmod poiss isize",
+         available=False),
+    Spec("Iset", [P("k", I), P("iadd", I)], usage="Iset k iadd", available=False),
+    Spec("Rset", [P("r"), P("iadd", I)], usage="Rset r iadd", available=False),
+    Spec("Plot", items=("Bound", "Disks", "Forces", "Rdisp", "ROtation", "SAve", "Velocity",
+                        "Wall", "WCap"), usage="Plot item [item ...]", available=False),
+    Spec("PRObe", items=("E11", "E22", "E33", "E12", "E23", "E31", "E1M2", "E1M3", "E3M1"),
+         usage="PRObe E11|E22|E33|E12|E23|E31|E1M2|E1M3|E3M1", available=False),
+    Spec("WALL", keywords={"Gain": P("g"), "Nstress": P("sig"), "Pos": P("ybot"),
+                           "Vel": P("vmax"), "Xvel": P("xvbot")},
+         usage="WALL Gain g | Nstress sig | Pos ybot ytop | Vel vmax | Xvel xvbot xvtop",
+         available=False),
+    Spec("Window", [P("x1"), P("x2"), P("y1"), P("y2"), P("z1"), P("z2")],
+         usage="Window x1 x2 y1 y2 z1 z2", available=False),
+    Spec("2-D", usage="2-D", available=False),
+    # trubal's own
+    Spec("HELP", [P("word", T, True, "")], usage="HELP [command]"),
+]
+
+BY_NAME = {s.name: s for s in SPECS}
+NAMES = [s.name for s in SPECS]
+
+
+class UnknownCommand(InputError):
+    """The first word of a line is no command (a batch run may warn and go on)."""
+
+
+def parse_line(line: str) -> Command | None:
+    """Parse one line; None for a blank or comment line."""
+    tokens = tokenize(line)
+    if not tokens:
+        return None
+    head = tokens[0]
+    try:
+        name = resolve(head.text, NAMES, "command", head)
+    except InputError as e:
+        if "ambiguous" in e.message:
+            raise
+        raise UnknownCommand(e.message, e.token, e.expected, e.suggestion) from None
+    return parse_tokens(BY_NAME[name], tokens[1:], line)

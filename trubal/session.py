@@ -1,0 +1,291 @@
+"""The interpreter: carries out parsed commands on a Simulation, one problem at a time.
+
+This is the only place where the command language meets the engine.  Each command word maps
+to one ``do_<name>`` method; the language has already checked the shape of the line, the engine
+checks the physics, and this layer checks what depends on the session's state (a problem must
+exist, Restart must come first) and writes the output.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+from . import report
+from .engine.simulation import EngineError, InstabilityError, Simulation
+from .engine.snapshot import SnapshotError
+from .history import History
+from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
+from .language.syntax import Command, InputError
+
+LOG_FILE = "TRUBAL.OUT"
+
+
+class SessionError(Exception):
+    """A command that is well formed but cannot be carried out now."""
+
+    def __init__(self, message, suggestion=""):
+        super().__init__(message)
+        self.message = message
+        self.suggestion = suggestion
+
+    def format(self, where=""):
+        text = f"{where}: error: {self.message}" if where else f"error: {self.message}"
+        if self.suggestion:
+            text += f"\n  suggestion: {self.suggestion}"
+        return text
+
+
+class StopSession(Exception):
+    """Raised by the Stop command."""
+
+
+@dataclass
+class Options:
+    history_every: int = 50      # cycles between regular history rows
+    workdir: str = "."
+
+
+class Session:
+    def __init__(self, out=None, err=None, options: Options | None = None, history_name=None,
+                 interrupt=None, progress=None):
+        self.out = out or sys.stdout
+        self.err = err or sys.stderr
+        self.options = options or Options()
+        self.sim: Simulation | None = None
+        self.commands_done = 0           # since the session began or since New
+        self.log_fh = None
+        self.log_all = False
+        self.history_name = history_name
+        self.history: History | None = None
+        self.interrupt = interrupt       # callable polled between chunks of a cycle
+        self.progress = progress         # callable(done, total, sim) or None
+        self.unsaved = False
+        self.window = None
+
+    # ----- output -------------------------------------------------------------------------
+    def say(self, text, printed=False):
+        print(text, file=self.out)
+        if self.log_fh and (self.log_all or printed):
+            self.log_fh.write(text + "\n")
+
+    def warn(self, text):
+        print(text, file=self.err)
+        if self.log_fh and self.log_all:
+            self.log_fh.write(text + "\n")
+
+    def close(self):
+        if self.history:
+            self.history.close()
+        if self.log_fh:
+            self.log_fh.close()
+            self.log_fh = None
+
+    def flush(self):
+        if self.history:
+            self.history.flush()
+        if self.log_fh:
+            self.log_fh.flush()
+
+    # ----- running lines ------------------------------------------------------------------
+    def execute(self, line: str):
+        """Parse and carry out one line.  Raises InputError / SessionError / EngineError."""
+        cmd = parse_line(line)
+        if cmd is None:
+            return None
+        if self.log_fh and self.log_all:
+            self.log_fh.write(line.rstrip("\n") + "\n")
+        self._check_order(cmd)
+        spec = BY_NAME[cmd.name]
+        if not spec.available:
+            raise SessionError(f"{cmd.name} is recognised but not available in this version of "
+                               f"trubal yet", "see 'help " + cmd.name + "'")
+        handler = getattr(self, "do_" + cmd.name.replace("-", "_").lower())
+        result = handler(cmd)
+        if cmd.name not in ("HELP",):
+            self.commands_done += 1
+        return result
+
+    def _check_order(self, cmd: Command):
+        free = {"HELP", "Stop", "Log", "New"}
+        if cmd.name == "Restart" and (self.sim is not None or self.commands_done > 0):
+            raise SessionError("Restart may only be the first command of a run or the first "
+                               "after New", "give New first (the current problem is lost)")
+        if cmd.name == "Start" and self.sim is not None:
+            raise SessionError("a problem already exists", "give New first, then Start")
+        if self.sim is None and cmd.name not in free | {"Start", "Restart"}:
+            raise SessionError(f"{cmd.name} needs a problem, and none exists yet",
+                               "begin with Start xmax ymax zmax nbox nball nwall, or Restart "
+                               "file")
+
+    def _need(self):
+        return self.sim
+
+    def _open_history(self):
+        if self.history_name and self.history is None:
+            path = os.path.join(self.options.workdir, self.history_name)
+            self.history = History(path)
+
+    # ----- commands -----------------------------------------------------------------------
+    def do_start(self, c: Command):
+        a = c.args
+        if a["nwall"] != 0:
+            self.warn("note: nwall is not used (TRUBAL ignores it too); give 0")
+        self.sim = Simulation([a["xmax"], a["ymax"], a["zmax"]], a["nball"], a["nbox"])
+        if "Log" in c.flags:
+            self._log(True)
+        self._open_history()
+        self.unsaved = True
+
+    def do_restart(self, c: Command):
+        path = os.path.join(self.options.workdir, c.args["file"])
+        try:
+            sim, _meta = Simulation.from_snapshot(path)
+        except SnapshotError as e:
+            raise SessionError(str(e), "check the file name; SAve writes snapshots") from None
+        # strains of this run are measured from the cell as restarted
+        sim.scene.cell.reference_lengths = sim.scene.cell.lengths.copy()
+        self.sim = sim
+        self._open_history()
+        self.say(f"restarted from {c.args['file']} at cycle {sim.scene.cycle}, "
+                 f"{sim.scene.spheres.count} spheres")
+
+    def do_save(self, c: Command):
+        path = os.path.join(self.options.workdir, c.args["file"])
+        try:
+            self.sim.save(path)
+        except OSError as e:
+            raise SessionError(f"cannot save to {c.args['file']}: {e.strerror}",
+                               "check that the folder exists and has room") from None
+        self.unsaved = False
+        self.say(f"saved to {c.args['file']} at cycle {self.sim.scene.cycle}")
+
+    def do_new(self, c: Command):
+        if self.history:
+            self.history.close()
+            self.history = None
+        self.sim = None
+        self.commands_done = -1   # New itself does not count
+        self.unsaved = False
+
+    def do_stop(self, c: Command):
+        raise StopSession()
+
+    def do_log(self, c: Command):
+        self._log(c.args["choice"] == "On")
+
+    def _log(self, on: bool):
+        if on:
+            if self.log_fh is None:
+                self.log_fh = open(os.path.join(self.options.workdir, LOG_FILE), "a")
+            self.log_all = True
+        else:
+            self.log_all = False
+
+    def do_radius(self, c):
+        self.sim.set_radius(c.args["r"], c.args["isize"])
+
+    def do_density(self, c):
+        self.sim.set_density(c.args["d"], c.args["isize"])
+
+    def do_normal(self, c):
+        self.sim.set_normal_stiffness(c.args["akn"], c.args["isurf"], c.args["jsurf"])
+
+    def do_shear(self, c):
+        self.sim.set_shear_stiffness(c.args["aks"], c.args["isurf"], c.args["jsurf"])
+
+    def do_friction(self, c):
+        self.sim.set_friction(c.args["amu"], c.args["isurf"], c.args["jsurf"])
+
+    def do_damping(self, c):
+        a = c.args
+        self.sim.set_damping(a["frac"], a["freq"], a["imass"], a["istiff"])
+
+    def do_fraction(self, c):
+        self.sim.set_time_step_fraction(c.args["f"])
+
+    def do_grid(self, c):
+        a = c.args
+        if self.sim.set_strain_rate(a["ed11"], a["ed22"], a["ed33"], a["ed12"], a["ed23"],
+                                    a["ed31"]):
+            self.warn("note: ed23 and ed31 are not used (as in TRUBAL 1.51); they are ignored")
+
+    def do_gain(self, c):
+        self.sim.set_servo_gain(c.args["g"], c.args["edmax"])
+
+    def do_mode(self, c):
+        self.sim.set_servo_mode(c.args["n"])
+
+    def do_generate(self, c):
+        if "Seed" in c.flags:
+            self.sim.discard_random(c.args["n"])
+            return
+        a = c.args
+        placed, tries = self.sim.generate(a["n"], a["isize"], a["isurf"])
+        if placed < a["n"]:
+            self.warn(f"warning: only {placed} of {a['n']} spheres could be placed after {tries} "
+                      f"tries; the cell is too full for more of this size")
+        self.say(f"generated {placed} spheres of size type {a['isize']}")
+        self.unsaved = True
+
+    def do_cycle(self, c):
+        if "RING" in c.keywords:
+            raise SessionError("RING (ring-shear control of the principal stress angle) is not "
+                               "available yet")
+        sim = self.sim
+        n = c.args["n"]
+        targets = dict(c.keywords)
+        if targets and sim.scene.servo.gain == 0.0:
+            self.warn("warning: the servo gain is zero, so the servo does nothing; give GAIN "
+                      "first")
+        every = max(1, self.options.history_every)
+        total = n
+        start_cycle = sim.scene.cycle
+
+        def after_chunk(s):
+            if self.history and s.scene.cycle % every == 0:
+                self.history.record(s.measure(), "cycle")
+            if self.progress:
+                self.progress(s.scene.cycle - start_cycle, total, s)
+
+        note_before = sim.box_note
+        try:
+            rep = sim.cycle(n, targets, chunk_callback=after_chunk, interrupt=self.interrupt,
+                            chunk=every)
+        except InstabilityError:
+            self.flush()
+            raise
+        finally:
+            if sim.box_note and sim.box_note != note_before:
+                self.warn("note: " + sim.box_note)
+        self.unsaved = True
+        if rep.interrupted:
+            self.warn(f"interrupted after {rep.steps} of {n} cycles (cycle {sim.scene.cycle}); "
+                      "the state is consistent")
+        return rep
+
+    def do_print(self, c):
+        m = self.sim.measure()
+        for item, flags in c.items:
+            fn = report.ITEMS[item]
+            if item == "Contacts":
+                text = fn(self.sim, m, flags, self.window)
+            elif item == "Balls":
+                text = fn(self.sim, m, self.window)
+            else:
+                text = fn(self.sim, m)
+            self.say(text, printed=True)
+        if self.history:
+            self.history.record(m, "print")
+
+    def do_help(self, c):
+        from .help import help_text
+        self.say(help_text(c.args["word"]))
+
+
+def command_names():
+    return [s.name for s in SPECS]
+
+
+__all__ = ["Session", "SessionError", "StopSession", "InputError", "UnknownCommand",
+           "EngineError", "Options"]
