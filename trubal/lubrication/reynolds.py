@@ -365,46 +365,55 @@ def _integrate(work, n, r0, ac, rstar, scheme, clip, cosphi):
                     fx -= f * x / r0
                     fy -= f * y / r0
         return fz, fx, fy
-    # conservative: tensor trapezoid with exact end pieces to the circle
-    for i in range(m):
-        y = -r0 + i * dx
-        if y * y >= lim:
-            continue
-        # row weight: distance to previous/next row or to the circle
-        yl = y - dx
-        yu = y + dx
-        below = yl if yl * yl < lim else -r0
-        above = yu if yu * yu < lim else r0
-        wy = 0.5 * (above - below)
-        c = math.sqrt(rr0 - y * y)
-        gz = 0.0
-        gx = 0.0
-        gy = 0.0
-        for j in range(m):
-            x = -r0 + j * dx
-            if x * x + y * y >= lim:
+    # conservative: tensor trapezoid with exact end pieces to the circle,
+    # averaged over the two orderings (rows first, columns first) so that
+    # the quadrature has the symmetry of the grid
+    for order in range(2):
+        for i in range(m):
+            a = -r0 + i * dx            # outer coordinate
+            if a * a >= lim:
                 continue
-            xl = x - dx
-            xr = x + dx
-            left = xl if xl * xl + y * y < lim else -c
-            right = xr if xr * xr + y * y < lim else c
-            wx = 0.5 * (right - left)
-            p = work[oP + i * m + j]
-            if clip and p < 0.0:
-                p = 0.0
-            rr = x * x + y * y
-            if ac > 0.0 and rr <= a2:
-                gz += wx * p
-            else:
-                wz = 1.0
-                if cosphi:
-                    wz = math.sqrt(max(0.0, 1.0 - rr / rr0))
-                gz += wx * p * wz
-                gx -= wx * p * x / r0
-                gy -= wx * p * y / r0
-        fz += wy * gz
-        fx += wy * gx
-        fy += wy * gy
+            al = a - dx
+            au = a + dx
+            below = al if al * al < lim else -r0
+            above = au if au * au < lim else r0
+            wa = 0.25 * (above - below)   # 0.5 trapezoid x 0.5 average
+            c = math.sqrt(rr0 - a * a)
+            gz = 0.0
+            gx = 0.0
+            gy = 0.0
+            for j in range(m):
+                b = -r0 + j * dx        # inner coordinate
+                if a * a + b * b >= lim:
+                    continue
+                bl = b - dx
+                br = b + dx
+                left = bl if bl * bl + a * a < lim else -c
+                right = br if br * br + a * a < lim else c
+                wb = 0.5 * (right - left)
+                if order == 0:
+                    x = b
+                    y = a
+                    p = work[oP + i * m + j]
+                else:
+                    x = a
+                    y = b
+                    p = work[oP + j * m + i]
+                if clip and p < 0.0:
+                    p = 0.0
+                rr = x * x + y * y
+                if ac > 0.0 and rr <= a2:
+                    gz += wb * p
+                else:
+                    wz = 1.0
+                    if cosphi:
+                        wz = math.sqrt(max(0.0, 1.0 - rr / rr0))
+                    gz += wb * p * wz
+                    gx -= wb * p * x / r0
+                    gy -= wb * p * y / r0
+            fz += wa * gz
+            fx += wa * gx
+            fy += wa * gy
     return fz, fx, fy
 
 
