@@ -1,0 +1,103 @@
+"""Database method: exact at nodes, bounded between nodes, scaling, cache."""
+import numpy as np
+import pytest
+
+from trubal.lubrication import (M_DATABASE, ST_OUT_OF_TABLE, default_params,
+                                pair_force, solve_pair)
+from trubal.lubrication import database as dbm
+
+
+def test_table_shape_and_no_capped_solves(lub_db):
+    assert lub_db.values.shape == (11, 16, 11, 11)
+    assert lub_db.values.size == 21296
+    assert lub_db.n_capped == 0
+    assert np.all(lub_db.values >= 0.0)
+
+
+def test_exact_at_nodes(lub_db):
+    hs, ws, txs, tys = lub_db.axes()
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        i, j, k, l = (rng.integers(len(a)) for a in (hs, ws, txs, tys))
+        direct = solve_pair(h0=hs[i], w=ws[j], wx2=txs[k], wy2=tys[l],
+                            grid=20).fz
+        got, st = lub_db.lookup(10.0, 10.0, hs[i], ws[j], wx2=txs[k],
+                                wy2=tys[l])
+        assert st == 0
+        assert got == pytest.approx(direct, rel=1e-9, abs=1e-9)
+
+
+def test_exact_along_w_for_pure_squeeze(lub_db):
+    # F is linear in w for approach without rotation: interpolation is exact
+    hs, ws, _, _ = lub_db.axes()
+    w = 0.5 * (ws[2] + ws[3])
+    got, _ = lub_db.lookup(10.0, 10.0, hs[9], w)
+    assert got == pytest.approx(solve_pair(h0=hs[9], w=w, grid=20).fz,
+                                rel=1e-7)
+
+
+def test_between_nodes_error_distribution(lub_db):
+    """Random in-range states: stated bounds on the relative error of the
+    thesis interpolation (eq. 4.27) vs the direct solver (see accuracy.md)."""
+    rng = np.random.default_rng(11)
+    n = 600
+    h = rng.uniform(-1.0, 0.25, n)
+    w = rng.uniform(-0.05, 0.03, n)
+    tx = rng.uniform(0.0, 0.02, n)
+    ty = rng.uniform(0.0, 0.02, n)
+    ref = np.array([solve_pair(h0=h[i], w=w[i], wx2=tx[i], wy2=ty[i],
+                               grid=20).fz for i in range(n)])
+    got = np.array([lub_db.lookup(10.0, 10.0, h[i], w[i], wx2=tx[i],
+                                  wy2=ty[i])[0] for i in range(n)])
+    big = ref > 0.05 * ref.max()
+    rel = np.abs(got[big] - ref[big]) / ref[big]
+    assert np.median(rel) < 0.06
+    assert np.percentile(rel, 90) < 0.25
+    # everywhere: the absolute error is a small fraction of the table scale
+    assert np.abs(got - ref).max() < 0.05 * ref.max()
+
+
+def test_out_of_table_is_flagged(lub_db):
+    f, st = lub_db.lookup(10.0, 10.0, 0.6, -0.01)
+    assert st & ST_OUT_OF_TABLE
+    f, st = lub_db.lookup(10.0, 10.0, 0.2, -0.2)
+    assert st & ST_OUT_OF_TABLE
+    r = pair_force(M_DATABASE, 10., 10., 0.2, -0.01, 0., 0., 0., 0., 0., 0.,
+                   1., 20, default_params(), lub_db.packed())
+    assert r[5] == 0 and r[0] > 0
+
+
+def test_similarity_scaling_is_exact_for_equal_radii(lub_db):
+    # R = 15 equal: table at (h0/s, w, s*theta) times s, compared with the
+    # direct solver at R = 15 at a state that maps onto table nodes
+    hs, ws, txs, tys = lub_db.axes()
+    s = 1.5
+    h_ref, w_ref, t_ref = hs[10], ws[3], txs[4]      # h = 0.25
+    direct = solve_pair(r1=15.0, r2=15.0, h0=h_ref * s, w=w_ref,
+                        wx2=t_ref / s, grid=20).fz
+    got, st = lub_db.lookup(15.0, 15.0, h_ref * s, w_ref, wx2=t_ref / s)
+    assert got == pytest.approx(direct, rel=1e-6)
+    thesis, _ = lub_db.lookup(15.0, 15.0, h_ref * s, w_ref, wx2=t_ref / s,
+                              radius_scaling="thesis")
+    assert abs(thesis / direct - 1.0) > 0.05     # eq. 4.28 is only a fit
+
+
+def test_viscosity_linear(lub_db):
+    a, _ = lub_db.lookup(10., 10., 0.1, -0.02, wx2=0.01)
+    b, _ = lub_db.lookup(10., 10., 0.1, -0.02, wx2=0.01, eta=4.0)
+    assert b == pytest.approx(4.0 * a)
+
+
+def test_cache_roundtrip_and_checksum(tmp_path):
+    spec = dbm.DatabaseSpec(nh=3, nw=3, ntx=2, nty=2, grid=10)
+    db = dbm.build(spec)
+    path = str(tmp_path / "t.npz")
+    dbm.save(db, path)
+    back = dbm.load(path, spec)
+    assert back is not None and np.array_equal(back.values, db.values)
+    assert dbm.load(path, dbm.DatabaseSpec()) is None      # other spec
+    with np.load(path, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    data["values"] = data["values"] * 1.01
+    np.savez(path, **data)
+    assert dbm.load(path, spec) is None                    # bad checksum
