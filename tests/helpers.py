@@ -1,0 +1,47 @@
+"""Small scenes built directly on the engine, for tests."""
+import numpy as np
+
+from trubal.engine.simulation import Simulation
+
+
+def material(sim, kn=1e8, ks=1e8, mu=0.5, radius=1.0, density=1000.0, size=1, surf=1):
+    sim.set_radius(radius, size)
+    sim.set_density(density, size)
+    sim.set_normal_stiffness(kn, surf, surf)
+    sim.set_shear_stiffness(ks, surf, surf)
+    sim.set_friction(mu, surf, surf)
+
+
+def lattice(kind, nx, spacing, radius, kn=1e8, ks=1e8, mu=0.5):
+    """Simple cubic ('sc') or face-centred cubic ('fcc') lattice filling a periodic cube.
+    ``spacing`` is the centre-to-centre distance of nearest neighbours."""
+    if kind == "sc":
+        a = spacing
+        basis = np.array([[0.0, 0.0, 0.0]])
+    else:
+        a = spacing * np.sqrt(2.0)
+        basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]], float)
+    L = nx * a
+    cells = np.array([[i, j, k] for i in range(nx) for j in range(nx) for k in range(nx)], float)
+    pts = ((cells[:, None, :] + basis[None, :, :]).reshape(-1, 3) + 0.25) * a
+    sim = Simulation([L, L, L], len(pts), 0)
+    material(sim, kn, ks, mu, radius)
+    for p in pts:
+        sim.create(*p, 1, 1)
+    return sim
+
+
+def random_assembly(n=60, width=40.0, seed=3, mu=0.3, rate=-0.2, cycles=1450, shear_step=0.0):
+    """A random assembly compressed at a constant rate until it carries load."""
+    sim = Simulation([width] * 3, n, 27, seed=seed)
+    sim.scene.cell.shear_step = shear_step
+    material(sim, 1e8, 1e8, mu, radius=2.0)
+    sim.set_radius(3.0, 2)
+    sim.set_density(1000.0, 2)
+    sim.generate(n // 3, 2, 1)
+    sim.generate(n - n // 3, 1, 1)
+    sim.set_time_step_fraction(0.1)
+    sim.set_strain_rate(rate, rate, rate, 0.0)
+    sim.cycle(cycles)
+    sim.set_strain_rate(0.0, 0.0, 0.0, 0.0)
+    return sim

@@ -1,0 +1,64 @@
+"""Lattice stresses against closed forms, and Coulomb sliding at exactly mu."""
+import math
+
+import numpy as np
+import pytest
+
+from trubal.engine.simulation import Simulation
+from helpers import lattice, material
+
+
+@pytest.mark.parametrize("kind,factor", [("sc", 1.0), ("fcc", 2.0 * math.sqrt(2.0))])
+def test_lattice_stress_at_uniform_overlap(kind, factor):
+    a, delta, k = 2.0, 0.01, 1e7
+    sim = lattice(kind, 4, a, radius=(a + delta) / 2.0, kn=k, ks=k)
+    sim.set_time_step_fraction(1e-6)
+    sim.cycle(1)
+    st = sim.scene.stress
+    p = factor * k * delta / a ** 2
+    # compression is negative in TRUBAL's convention
+    np.testing.assert_allclose(np.diag(st), [-p, -p, -p], rtol=1e-9)
+    assert np.max(np.abs(st - np.diag(np.diag(st)))) < 1e-9 * p
+    per_sphere = 6 if kind == "sc" else 12
+    assert sim.measure()["coordination"] == per_sphere
+
+
+def test_lattice_stress_scales_with_overlap():
+    """An oracle that can fail: twice the overlap, twice the stress."""
+    a, k = 2.0, 1e7
+    s1 = lattice("sc", 3, a, radius=(a + 0.01) / 2, kn=k, ks=k)
+    s2 = lattice("sc", 3, a, radius=(a + 0.02) / 2, kn=k, ks=k)
+    for s in (s1, s2):
+        s.set_time_step_fraction(1e-6)
+        s.cycle(1)
+    assert s2.scene.stress[0, 0] == pytest.approx(2 * s1.scene.stress[0, 0], rel=1e-9)
+
+
+def test_block_slides_at_exactly_mu():
+    mu, kn, ks, r = 0.4, 1e6, 5e5, 1.0
+    sim = Simulation([50.0, 50.0, 50.0], 2, 0)
+    material(sim, kn, ks, mu, r)
+    overlap = 0.01
+    sim.create(20.0, 20.0, 20.0, 1, 1)
+    sim.create(20.0 + 2 * r - overlap, 20.0, 20.0, 1, 1)
+    s = sim.scene.spheres
+    s.fixity[:] = 1                 # both velocities held
+    v = 0.05
+    s.velocity[1, 1] = v            # sphere 2 dragged along y, sphere 1 held still
+    sim.set_time_step_fraction(0.01)
+    dt = sim.time_step()
+    ratios, shear = [], []
+    for _ in range(400):
+        sim.cycle(1)
+        c = sim.scene.contacts
+        fs = np.linalg.norm(c.shear_force[0])
+        ratios.append(fs / c.normal_force[0])
+        shear.append(fs)
+    c = sim.scene.contacts
+    # before sliding the shear force grows by ks * v * dt a step
+    assert shear[9] == pytest.approx(10 * ks * v * dt, rel=1e-3)
+    assert c.sliding[0] == 1
+    assert ratios[-1] == pytest.approx(mu, rel=1e-12)
+    assert max(ratios) <= mu * (1 + 1e-12)
+    # the shear force on the dragged sphere opposes its motion
+    assert c.shear_force[0, 1] < 0

@@ -1,0 +1,107 @@
+"""Energy conservation, periodic-shift invariance and the neighbour list."""
+import copy
+
+import numpy as np
+import pytest
+
+from trubal.engine import neighbors
+from trubal.engine.periodic import wrap_positions
+from helpers import random_assembly
+
+
+def total_energy(sim):
+    s, c = sim.scene.spheres, sim.scene.contacts
+    ke = 0.5 * np.sum(s.mass[:, None] * s.velocity ** 2) + 0.5 * np.sum(
+        s.inertia[:, None] * s.angular_velocity ** 2)
+    kn = sim.scene.materials.normal_stiffness[1, 1]
+    pe = 0.5 * np.sum(c.normal_force ** 2) / kn
+    return ke, pe
+
+
+def _energy_wobble(fraction, packed):
+    sim = copy.deepcopy(packed)
+    s = sim.scene.spheres
+    s.velocity[:] = np.random.default_rng(0).normal(0.0, 0.05, s.velocity.shape)
+    sim.set_time_step_fraction(fraction)
+    energies = []
+    per = int(round(25 * 0.02 / fraction))
+    for _ in range(40):
+        sim.cycle(per)
+        ke, pe = total_energy(sim)
+        energies.append(ke + pe)
+    e = np.array(energies)
+    assert pe > 0.05 * ke
+    return (e.max() - e.min()) / e.mean()
+
+
+def test_energy_is_conserved_without_damping_or_friction():
+    """Leapfrog: no drift, only a wobble that shrinks with the step (kinetic energy is taken
+    from half-step velocities, so the wobble is first order in dt)."""
+    packed = random_assembly(mu=0.0)
+    coarse = _energy_wobble(0.02, packed)
+    fine = _energy_wobble(0.01, packed)
+    assert coarse < 0.02, coarse
+    assert fine < 0.6 * coarse, (coarse, fine)
+
+
+def test_energy_falls_with_friction_and_damping():
+    """The same check can fail: with damping the energy must drop."""
+    sim = random_assembly(mu=0.3)
+    s = sim.scene.spheres
+    s.velocity[:] = np.random.default_rng(1).normal(0.0, 0.05, s.velocity.shape)
+    sim.set_damping(0.3, 0.5, 0, 0)
+    e0 = sum(total_energy(sim))
+    sim.cycle(500)
+    assert sum(total_energy(sim)) < 0.8 * e0
+
+
+@pytest.mark.parametrize("shear_step", [0.0, 13.7])
+def test_periodic_shift_changes_no_force(shear_step):
+    base = random_assembly(shear_step=shear_step)
+    base.scene.spheres.velocity[:] = 0.0
+    base.scene.spheres.angular_velocity[:] = 0.0
+    shifted = copy.deepcopy(base)
+    shifted.scene.spheres.position += np.array([17.3, 29.1, -11.9])
+    cell = shifted.scene.cell
+    wrap_positions(shifted.scene.spheres.position, cell.lengths, cell.shear_step)
+    assert (shear_step == 0.0) == (cell.shear_step == 0.0)
+    for sim in (base, shifted):
+        sim.scene.contacts = type(sim.scene.contacts)()
+        sim.set_time_step_fraction(1e-6)
+        sim.cycle(1)
+    assert base.scene.contacts.normal_force.max() > 0
+    np.testing.assert_allclose(shifted.scene.spheres.force, base.scene.spheres.force,
+                               rtol=1e-7, atol=1e-9 * np.abs(base.scene.spheres.force).max())
+    np.testing.assert_allclose(shifted.scene.stress, base.scene.stress, rtol=1e-9)
+
+
+@pytest.mark.parametrize("shear_step", [0.0, 9.5])
+def test_neighbor_list_matches_brute_force(shear_step):
+    rng = np.random.default_rng(5)
+    L = np.array([50.0, 40.0, 45.0])
+    pos = rng.random((400, 3)) * L
+    rad = rng.uniform(1.0, 2.0, 400)
+    margin = 0.7
+    layout, _ = neighbors.box_layout(L, 2 * 2.0 + margin, 400, 0)
+    start, first, second = neighbors.build_neighbor_list(pos, rad, L, shear_step, layout, margin)
+    got = set(zip(first.tolist(), second.tolist()))
+    want = set()
+    for i in range(400):
+        d = pos - pos[i]
+        dy = d[:, 1]
+        up, down = dy > L[1] / 2, dy < -L[1] / 2
+        d[up, 1] -= L[1]
+        d[up, 0] -= shear_step
+        d[down, 1] += L[1]
+        d[down, 0] += shear_step
+        d[:, 0] -= L[0] * np.round(d[:, 0] / L[0])
+        d[:, 2] -= L[2] * np.round(d[:, 2] / L[2])
+        r = np.sqrt((d ** 2).sum(1))
+        for j in np.nonzero((r < rad + rad[i] + margin))[0]:
+            if j > i:
+                want.add((i, int(j)))
+    assert got == want
+    # each sphere's list is sorted, so history can be merged
+    for i in range(400):
+        seg = second[start[i]:start[i + 1]]
+        assert np.all(np.diff(seg) > 0)

@@ -1,0 +1,65 @@
+"""Servo control reaches and holds its target."""
+import copy
+
+import numpy as np
+import pytest
+
+from helpers import random_assembly
+
+
+@pytest.fixture(scope="module")
+def packed():
+    return random_assembly()
+
+
+def test_mean_stress_servo_converges_mode1(packed):
+    sim = copy.deepcopy(packed)
+    sim.set_servo_mode(1)
+    sim.set_servo_gain(3e-8, 2e-2)
+    sim.set_damping(0.7, 5.0, 0, 1)
+    for _ in range(30):
+        sim.cycle(200, {"S0": -8e5})
+    m = sim.measure()
+    assert m["mean_stress"] == pytest.approx(-8e5, rel=0.01)
+    assert m["unbalanced_force"] < 0.01
+
+
+def test_mean_stress_servo_converges_mode0(packed):
+    sim = copy.deepcopy(packed)
+    sim.set_servo_gain(2e-8, 2e-2)
+    sim.set_damping(0.7, 5.0, 0, 1)
+    seen = []
+    for _ in range(25):
+        sim.cycle(200, {"S0": -8e5})
+        seen.append(sim.measure()["mean_stress"])
+    np.testing.assert_allclose(seen[-5:], -8e5, rtol=0.03)
+
+
+def test_lateral_servo_holds_during_axial_compression(packed):
+    sim = copy.deepcopy(packed)
+    sim.set_servo_mode(1)
+    sim.set_servo_gain(3e-8, 2e-2)
+    sim.set_damping(0.7, 5.0, 0, 1)
+    for _ in range(30):
+        sim.cycle(200, {"S0": -8e5})
+    sim.set_servo_mode(0)
+    sim.set_servo_gain(1e-8, 2e-2)
+    sim.set_strain_rate(0.0, 0.0, -5e-3, 0.0)
+    lateral = []
+    for _ in range(12):
+        sim.cycle(200, {"S1MS2": -8e5})
+        m = sim.measure()
+        lateral.append(0.5 * (m["s11"] + m["s22"]))
+    np.testing.assert_allclose(lateral[2:], -8e5, rtol=0.03)
+    assert m["deviator"] < -0.1 * 8e5   # axial stress grew (compression negative)
+    assert m["e33"] < -0.005
+
+
+def test_servo_refuses_conflicting_targets(packed):
+    from trubal.engine.simulation import EngineError
+    sim = copy.deepcopy(packed)
+    with pytest.raises(EngineError, match="fight"):
+        sim.cycle(1, {"S0": -1e5, "S11": -1e5})
+    sim.set_servo_mode(1)
+    with pytest.raises(EngineError, match="mode 1"):
+        sim.cycle(1, {"S11": -1e5})
