@@ -286,7 +286,7 @@ def main():
     L.append("| h0 | method | grid | rel. error | µs/solve | sweeps |")
     L.append("|---|---|---|---|---|---|")
     for h0, name, n, err, t, it in sq_rows:
-        L.append(f"| {h0} | {name} | {n} | {err:+.2e} | {t:.1f} | {it} |")
+        L.append(f"| {h0} | {name} | {n} | {err:+.2e} | {t:.3g} | {it} |")
     L.append("")
     L.append("Observed orders of the conservative scheme "
              "(log2 of successive error ratios):\n")

@@ -143,8 +143,11 @@ def write_vtk(sim, path_prefix) -> list[str]:
     written = []
     for part, build in zip(PARTS, (_spheres_mesh, _contacts_mesh, _cell_mesh)):
         path = f"{path_prefix}_{part}.vtu"
-        meshio.write(path, build(meshio, sim), file_format="vtu", binary=True,
-                     compression="zlib")
+        mesh = build(meshio, sim)
+        # zlib blocks of an empty array cannot be read back (by meshio 5.3): write those plain
+        empty = mesh.points.shape[0] == 0 or sum(len(c.data) for c in mesh.cells) == 0
+        meshio.write(path, mesh, file_format="vtu", binary=True,
+                     compression=None if empty else "zlib")
         written.append(path)
     return written
 
