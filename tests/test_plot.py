@@ -120,7 +120,6 @@ def test_command(history, tmp_path):
     bad.write_text("hello\n")
     r = runner.invoke(plot_command, [str(bad), "-o", str(out)])
     assert r.exit_code == 1 and "not a TRUBAL history" in r.output
-    assert "Traceback" not in r.output and r.exception is None or isinstance(r.exception,
-                                                                             SystemExit)
+    assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
     r = runner.invoke(plot_command, [str(history), "-o", str(out), "--kind", "shear"])
     assert r.exit_code == 2

@@ -130,7 +130,7 @@ def triaxial_quantities(h: dict) -> dict:
     }
 
 
-def _new_figure(nrows, ncols, size):
+def _new_figure(size):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(figsize=size, layout="constrained")
@@ -157,9 +157,9 @@ def _plot_triaxial(fig, histories, labels):
         if t["q"].size:
             k = int(np.nanargmax(t["q"]))
             ax_q.scatter([t["eps_q"][k]], [t["q"][k]], color=color, s=18, zorder=3)
-            ax_q.annotate(f"peak {t['q'][k]:.4g} at {t['eps_q'][k]:.2f}%",
+            ax_q.annotate(f"peak q = {t['q'][k]:.5g} at {t['eps_q'][k]:.2f}%",
                           (t["eps_q"][k], t["q"][k]), textcoords="offset points",
-                          xytext=(4, 6), fontsize=7, color=color)
+                          xytext=(0, 7), ha="center", fontsize=7, color=color)
         ax_v.plot(t["eps_q"], t["eps_v"], color=color, label=label)
         ax_p.plot(t["p"], t["q"], color=color, label=label)
         ax_c.plot(t["eps_q"], t["coordination"], color=color, label=f"{label}: coordination")
@@ -185,6 +185,8 @@ def _plot_triaxial(fig, histories, labels):
         _style(ax)
     for ax in (ax_q, ax_v, ax_c):
         ax.set_xlim(left=min(0.0, ax.get_xlim()[0]))
+    lo, hi = ax_q.get_ylim()
+    ax_q.set_ylim(lo, hi + 0.08 * (hi - lo))     # room for the peak notes
     ax_q.legend(fontsize=8, loc="best")
     keys = [Line2D([], [], color="0.2", label="coordination number $2C/N$"),
             Line2D([], [], color="0.2", linestyle="--",
@@ -249,7 +251,7 @@ def plot_histories(paths, out=None, labels=None, kind="triaxial"):
     if out is not None:
         out = os.fspath(out)
         ext = os.path.splitext(out)[1].lower().lstrip(".")
-        fig_probe = _new_figure(1, 1, (1, 1))
+        fig_probe = _new_figure((1, 1))
         supported = fig_probe.canvas.get_supported_filetypes()
         if ext not in supported:
             raise PlotError(f"{out}: cannot tell the format from the extension "
@@ -259,10 +261,10 @@ def plot_histories(paths, out=None, labels=None, kind="triaxial"):
             raise PlotError(f"{out}: the folder {folder} does not exist")
     histories = [load_history(p) for p in paths]
     if kind == "triaxial":
-        fig = _new_figure(2, 2, (11.5, 8.5))
+        fig = _new_figure((11.5, 8.5))
         _plot_triaxial(fig, histories, labels)
     else:
-        fig = _new_figure(2, 2, (11, 7.5))
+        fig = _new_figure((11, 7.5))
         _plot_compaction(fig, histories, labels)
     if out is not None:
         try:
