@@ -102,7 +102,7 @@ class Session:
                                f"trubal yet", "see 'help " + cmd.name + "'")
         handler = getattr(self, "do_" + cmd.name.replace("-", "_").lower())
         result = handler(cmd)
-        if cmd.name not in ("HELP",):
+        if cmd.name not in ("HELP", "Log"):
             self.commands_done += 1
         return result
 
@@ -110,7 +110,8 @@ class Session:
         free = {"HELP", "Stop", "Log", "New"}
         if cmd.name == "Restart" and (self.sim is not None or self.commands_done > 0):
             raise SessionError("Restart may only be the first command of a run or the first "
-                               "after New", "give New first (the current problem is lost)")
+                               "after New", "give New first (the current problem is lost)"
+                               if self.sim is not None else "put Restart first in the deck")
         if cmd.name == "Start" and self.sim is not None:
             raise SessionError("a problem already exists", "give New first, then Start")
         if self.sim is None and cmd.name not in free | {"Start", "Restart"}:
@@ -122,9 +123,15 @@ class Session:
         return self.sim
 
     def _open_history(self):
+        """One history per problem: a second problem in the same deck (after New) gets
+        <deck>-2.history.csv, so the first problem's rows are kept."""
         if self.history_name and self.history is None:
-            path = os.path.join(self.options.workdir, self.history_name)
-            self.history = History(path)
+            self.problems = getattr(self, "problems", 0) + 1
+            name = self.history_name
+            if self.problems > 1:
+                stem = name[:-len(".history.csv")] if name.endswith(".history.csv") else name
+                name = f"{stem}-{self.problems}.history.csv"
+            self.history = History(os.path.join(self.options.workdir, name))
 
     # ----- commands -----------------------------------------------------------------------
     def do_start(self, c: Command):
@@ -235,9 +242,9 @@ class Session:
         sim = self.sim
         n = c.args["n"]
         targets = dict(c.keywords)
-        if targets and sim.scene.servo.gain == 0.0:
-            self.warn("warning: the servo gain is zero, so the servo does nothing; give GAIN "
-                      "first")
+        if targets and (sim.scene.servo.gain == 0.0 or sim.scene.servo.max_strain_rate == 0.0):
+            self.warn("warning: the servo gain or its strain-rate limit edmax is zero, so the "
+                      "servo does nothing; give GAIN g edmax first")
         every = max(1, self.options.history_every)
         total = n
         start_cycle = sim.scene.cycle

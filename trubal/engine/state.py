@@ -103,20 +103,26 @@ class Damping:
     stiffness_off: int = 0
 
     @property
+    def _share(self) -> float:
+        """Each active part carries this multiple of xi: 1 each when both are on (the total at
+        omega is then xi), 2 for a part acting alone (it carries all of xi)."""
+        return 1.0 if not (self.mass_off or self.stiffness_off) else 2.0
+
+    @property
     def mass_coefficient(self) -> float:
-        """alpha in  m a = F - alpha m v.  Full Rayleigh damping shares the critical fraction
-        xi at omega between its two parts: alpha = xi omega, beta = xi / omega, so that
-        alpha/(2 omega) + beta omega/2 = xi at the given frequency (omega = 2 pi freq)."""
+        """alpha in  m a = F - alpha m v.  Rayleigh damping: xi(w) = alpha/(2w) + beta w/2; at
+        omega = 2 pi freq the two parts share the critical fraction xi, so alpha = xi omega and
+        beta = xi / omega when both are on, and a part alone takes twice that."""
         if self.mass_off or self.critical_fraction <= 0.0 or self.frequency <= 0.0:
             return 0.0
-        return self.critical_fraction * 2.0 * np.pi * self.frequency
+        return self._share * self.critical_fraction * 2.0 * np.pi * self.frequency
 
     @property
     def stiffness_coefficient(self) -> float:
         """beta in  F_damp = beta k v_rel  (see mass_coefficient)."""
         if self.stiffness_off or self.critical_fraction <= 0.0 or self.frequency <= 0.0:
             return 0.0
-        return self.critical_fraction / (2.0 * np.pi * self.frequency)
+        return self._share * self.critical_fraction / (2.0 * np.pi * self.frequency)
 
 
 @dataclass

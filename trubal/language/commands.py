@@ -73,6 +73,10 @@ SPECS = [
          usage="Window x1 x2 y1 y2 z1 z2", available=False),
     Spec("2-D", usage="2-D", available=False),
     # trubal's own
+    Spec("VIScosity", [P("eta")], keywords={"METHOD": P("method", T), "GRID": P("n", I),
+                                            "HMIN": P("hmin"), "HMAX": P("hmax")},
+         usage="VIScosity eta [METHOD direct|database|closed|thesis] [GRID n] [HMIN h] [HMAX h]",
+         available=False),
     Spec("HELP", [P("word", T, True, "")], usage="HELP [command]"),
 ]
 
