@@ -121,3 +121,15 @@ def test_session_refusals(tmp_path, text, needle):
     code, _, err = run(tmp_path, deck(tmp_path, "s.dat", text))
     assert code == EXIT_ERROR
     assert needle in err, err
+
+
+def test_generate_never_exceeds_the_request_or_the_limit():
+    sim = Simulation([100.0, 100.0, 100.0], 50, 27)
+    sim.set_radius(10.0, 1)
+    sim.set_density(1000.0, 1)
+    assert sim.generate(30, 1, 1)[0] == 30 == sim.scene.spheres.count
+    sim.set_radius(16.0, 2)
+    sim.set_density(1000.0, 2)
+    placed, tries = sim.generate(20, 2, 1)
+    assert placed + 30 == sim.scene.spheres.count <= 50
+    assert placed < 20 and tries >= 10000   # a full cell: stops after bounded tries

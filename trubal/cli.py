@@ -52,15 +52,14 @@ def help_cmd(word):
     click.echo(help_text(word))
 
 
-def _register_optional():
-    try:
-        from .lubrication.calculator import lub_command
-    except ImportError:
-        return
+def _register():
+    from .lubrication.calculator import lub_command
+    from .plot import plot_command
     main.add_command(lub_command, "lub")
+    main.add_command(plot_command, "plot")
 
 
-_register_optional()
+_register()
 
 if __name__ == "__main__":
     main()

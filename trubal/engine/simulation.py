@@ -166,19 +166,21 @@ class Simulation:
         max_tries = max_tries or (200 * n + 10000)
         s = self.scene.spheres
         placed_all = []
+        placed = 0
         tries = 0
         planar_z = 0.5 * cell.lengths[2] if self.planar else -1.0
         existing_pos, existing_rad = s.position, s.radius
-        while len(placed_all) < n and tries < max_tries:
-            batch = min(max(4 * (n - len(placed_all)), 64), max_tries - tries)
+        while placed < n and tries < max_tries:
+            batch = min(max(4 * (n - placed), 64), max_tries - tries)
             cand = self.rng.random((batch, 3))
-            placed, used = place_spheres(existing_pos, existing_rad, cell.lengths,
-                                         cell.shear_step, cand, r, n - len(placed_all), planar_z)
+            new, used = place_spheres(existing_pos, existing_rad, cell.lengths,
+                                      cell.shear_step, cand, r, n - placed, planar_z)
             tries += used
-            if placed.shape[0]:
-                placed_all.append(placed)
-                existing_pos = np.concatenate([existing_pos, placed])
-                existing_rad = np.concatenate([existing_rad, np.full(placed.shape[0], r)])
+            if new.shape[0]:
+                placed_all.append(new)
+                placed += new.shape[0]
+                existing_pos = np.concatenate([existing_pos, new])
+                existing_rad = np.concatenate([existing_rad, np.full(new.shape[0], r)])
             if used < batch:
                 break
         pts = np.concatenate(placed_all) if placed_all else np.zeros((0, 3))
