@@ -1,0 +1,65 @@
+"""PRint items agree with the measurements; Log writes TRUBAL.OUT; New and Stop."""
+import io
+
+from trubal.batch import run_deck
+from trubal.session import Options
+
+DECK = """start 60 60 60 27 40 0 log
+rad 4 1
+rad 6 2
+gen 10 2 1
+gen 25 1 1
+no 1e8 1 1
+sh 1e8 1 1
+fric 0.3 1 1
+dens 1000 1
+dens 1000 2
+frac 0.1
+grid -0.1 -0.1 -0.1 0 0 0
+c 900
+pr i s b c ch e m p
+log off
+pr g
+c 10
+"""
+
+
+def test_print_items_and_log(tmp_path):
+    p = tmp_path / "p.dat"
+    p.write_text(DECK)
+    out = io.StringIO()
+    assert run_deck(str(p), options=Options(workdir=str(tmp_path)), out=out,
+                    err=io.StringIO()) == 0
+    text = out.getvalue()
+    for head in ("--- info ---", "--- stress", "--- balls ---", "--- contacts (",
+                 "--- contact normal-force histogram ---", "--- box entries ---",
+                 "--- memory map ---", "--- stress partitions", "--- grid ---"):
+        assert head in text, head
+    # the number of contacts listed equals the count in Info and in the history row
+    import csv
+    rows = list(csv.DictReader(open(tmp_path / "p.history.csv")))
+    printed = [r for r in rows if r["source"] == "print"][0]
+    n = int(printed["contacts"])
+    assert n > 0
+    assert f"--- contacts ({n}) ---" in text
+    assert f"contacts {n}   coordination {2 * n / 35:.4f}" in text
+    # the partition 'all' carries the whole cell stress (the cell stress is measured at the
+    # start of the last step, the partition with the branch vectors after it: a small lag)
+    line = [ln for ln in text.splitlines() if ln.strip().startswith("all ")][0]
+    assert abs(float(line.split()[2]) - float(printed["s11"])) <= 1e-2 * abs(float(printed["s11"]))
+    log = (tmp_path / "TRUBAL.OUT").read_text()
+    assert "c 900" in log and "--- info ---" in log          # echoed while Log is on
+    assert "c 10" not in log.splitlines()                      # not echoed after Log OFF
+    assert "--- grid ---" in log                               # but PRint output still is
+
+
+def test_new_then_start_again_and_stop(tmp_path):
+    p = tmp_path / "n.dat"
+    p.write_text("start 60 60 60 27 40 0\nrad 4 1\nnew\nstart 30 30 30 27 10 0\npr g\n"
+                 "stop\npr i\n")
+    out = io.StringIO()
+    assert run_deck(str(p), options=Options(workdir=str(tmp_path)), out=out,
+                    err=io.StringIO()) == 0
+    assert "x 30" in out.getvalue()
+    assert "--- info ---" not in out.getvalue()    # nothing runs after Stop
+    assert (tmp_path / "n-2.history.csv").exists()
