@@ -13,6 +13,7 @@ import sys
 
 from .engine.simulation import EngineError, InstabilityError
 from .language.commands import UnknownCommand
+from .language.parameters import substitute
 from .language.syntax import InputError
 from .session import Options, Session, SessionError, StopSession
 
@@ -34,7 +35,9 @@ class _Interrupt:
 
 
 def run_deck(path: str, strict=False, options: Options | None = None, out=None, err=None,
-             progress=None) -> int:
+             progress=None, parameters: dict | None = None, used: set | None = None) -> int:
+    """Run one deck; ``parameters`` fill its $NAME references and the names used are added
+    to ``used``."""
     out = out or sys.stdout
     err = err or sys.stderr
     options = options or Options()
@@ -58,6 +61,8 @@ def run_deck(path: str, strict=False, options: Options | None = None, out=None, 
         for number, line in enumerate(lines, start=1):
             where = f"{path}:{number}"
             try:
+                if "$" in line:
+                    line = substitute(line, parameters or {}, used)
                 session.execute(line)
             except UnknownCommand as e:
                 if strict:

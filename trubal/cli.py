@@ -29,7 +29,9 @@ def main(ctx):
               help="Cycles between regular history rows.")
 @click.option("--output-dir", type=click.Path(file_okay=False), default=".",
               help="Folder for histories, snapshots and TRUBAL.OUT (default: here).")
-def run(decks, strict, quiet, history_every, output_dir):
+@click.option("--set", "assignments", multiple=True, metavar="NAME=VALUE",
+              help="Give a deck parameter ($NAME or ${NAME} in the deck); repeatable.")
+def run(decks, strict, quiet, history_every, output_dir, assignments):
     """Run decks in order, as separate TRUBAL runs in one folder.
 
     Exit status: 0 done, 2 an error in a deck, 3 the run became unstable, 130 interrupted."""
@@ -38,8 +40,15 @@ def run(decks, strict, quiet, history_every, output_dir):
     os.makedirs(output_dir, exist_ok=True)
     opts = Options(history_every=history_every, workdir=output_dir)
     out = open(os.devnull, "w") if quiet else sys.stdout
+    from .language.parameters import check_decks, parse_assignments
+    try:
+        values = parse_assignments(assignments)
+        check_decks(decks, values)
+    except ValueError as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(2)
     for deck in decks:
-        code = run_deck(deck, strict=strict, options=opts, out=out)
+        code = run_deck(deck, strict=strict, options=opts, out=out, parameters=values)
         if code:
             sys.exit(code)
 
@@ -57,6 +66,8 @@ def _register():
     from .plot import plot_command
     main.add_command(lub_command, "lub")
     main.add_command(plot_command, "plot")
+    from .sweep import sweep_command
+    main.add_command(sweep_command, "sweep")
 
 
 _register()

@@ -1,0 +1,324 @@
+"""Parameter studies: `trubal sweep SPEC.toml` runs a matrix of deck runs on dask.distributed.
+
+A spec names the decks (run in order in each run's own folder, like `trubal run`), the values of
+each deck parameter (the runs are every combination), and optionally seeds (a parameter SEED,
+so an ensemble of random samples is run for every point):
+
+    [sweep]
+    name = "thesis-matrix"
+    decks = ["compaction.dat", "triaxial.dat"]     # relative to the spec file
+    seeds = [1, 2, 3]                              # optional
+    history = "triaxial"                           # the deck whose history is summarised
+    [parameters]
+    P = [-75000, -100000, -125000]
+    VIS = [0, 1, 5, 10]
+
+Each run gets `<output>/<name>/<P=...,VIS=...,SEED=...>/` with its log (`run.log`), history and
+snapshots.  A finished run leaves `result.json`; a failed one `failed.json` with its message.
+Running the sweep again skips finished runs and retries failed ones.  Results are gathered into
+`<output>/<name>/summary.csv` (parameters, status and summary figures) and `ensemble.csv` (mean
+and spread over the seeds of each point).
+
+By default the matrix runs on an embedded local cluster (one single-threaded worker process
+per core); `--scheduler ADDRESS` uses a running Dask cluster instead.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+import os
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+SETTLE_WINDOW = 0.05       # last 5% of axial strain
+SETTLE_DEVIATOR = 0.05     # deviator changes by less than 5% of its mean over the window
+SETTLE_VOLUME = 0.0025     # volumetric strain changes by less than 0.25% over the window
+
+
+class SweepError(Exception):
+    pass
+
+
+@dataclass
+class SweepSpec:
+    name: str
+    decks: list
+    parameters: dict
+    seeds: list = field(default_factory=list)
+    history: str = ""
+    history_every: int = 50
+
+    def runs(self) -> list[dict]:
+        names = list(self.parameters)
+        grid = [dict(zip(names, combo)) for combo in
+                itertools.product(*(self.parameters[n] for n in names))]
+        if self.seeds:
+            grid = [dict(g, SEED=s) for g in grid for s in self.seeds]
+        return grid
+
+
+def load_spec(path, overrides: dict | None = None) -> SweepSpec:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as e:
+        raise SweepError(f"cannot read {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SweepError(f"{path}: not valid TOML: {e}") from None
+    sw = data.get("sweep", {})
+    if not sw.get("decks"):
+        raise SweepError(f"{path}: [sweep] needs decks = [...]")
+    decks = [str((path.parent / d).resolve()) for d in sw["decks"]]
+    for d in decks:
+        if not os.path.exists(d):
+            raise SweepError(f"{path}: deck {d} does not exist")
+    params = {k: (v if isinstance(v, list) else [v]) for k, v in data.get("parameters", {}).items()}
+    for k, v in (overrides or {}).items():
+        params[k] = v
+    seeds = list(sw.get("seeds", []))
+    history = sw.get("history") or Path(decks[-1]).stem
+    spec = SweepSpec(sw.get("name", path.stem), decks, params, seeds, history,
+                     int(sw.get("history_every", 50)))
+    from .language.parameters import check_decks
+    probe = {k: "0" for k in params} | ({"SEED": "0"} if seeds else {})
+    try:
+        check_decks(decks, probe)
+    except ValueError as e:
+        raise SweepError(str(e)) from None
+    return spec
+
+
+def run_name(values: dict) -> str:
+    return ",".join(f"{k}={v}" for k, v in values.items()).replace("/", "_")
+
+
+# ----- one run (executes on a worker) ---------------------------------------------------
+
+def run_one(run_dir: str, decks: list, values: dict, history: str, history_every: int) -> dict:
+    from .batch import run_deck
+    from .session import Options
+    os.makedirs(run_dir, exist_ok=True)
+    for f in ("result.json", "failed.json"):
+        try:
+            os.unlink(os.path.join(run_dir, f))
+        except FileNotFoundError:
+            pass
+    t0 = time.perf_counter()
+    log = io.StringIO()
+    strvals = {k: str(v) for k, v in values.items()}
+    code = 0
+    for deck in decks:
+        code = run_deck(deck, options=Options(history_every=history_every, workdir=run_dir),
+                        out=log, err=log, parameters=strvals)
+        if code:
+            break
+    wall = time.perf_counter() - t0
+    with open(os.path.join(run_dir, "run.log"), "w") as fh:
+        fh.write(log.getvalue())
+    if code:
+        lines = [ln for ln in log.getvalue().splitlines() if "error" in ln]
+        result = {"status": "failed", "exit_code": code, "wall_s": wall,
+                  "message": lines[-1] if lines else f"exit status {code}"}
+        name = "failed.json"
+    else:
+        hist = os.path.join(run_dir, f"{history}.history.csv")
+        result = {"status": "done", "wall_s": wall, **summarize_run(hist)}
+        name = "result.json"
+    result["parameters"] = values
+    with open(os.path.join(run_dir, name), "w") as fh:
+        json.dump(result, fh, indent=1)
+    return result
+
+
+def summarize_run(history_path: str) -> dict:
+    """Figures of one triaxial run, compression positive (soil mechanics' sign)."""
+    from .history import read
+    h = read(history_path)
+    if h["cycle"].size == 0:
+        return {}
+    q = -h["deviator"]
+    p = -h["mean_stress"]
+    ea = -h["e33"]
+    ev = -h["volumetric_strain"]
+    k = int(np.argmax(q))
+    n = h["porosity"]
+    end = ea[-1]
+    window = ea >= end - SETTLE_WINDOW
+    settled = bool(end > SETTLE_WINDOW and window.sum() >= 3)
+    if settled:
+        qw, evw = q[window], ev[window]
+        settled = bool((qw.max() - qw.min()) < SETTLE_DEVIATOR * abs(qw.mean())
+                       and (evw.max() - evw.min()) < SETTLE_VOLUME)
+    tail = ea >= end - 0.1 * max(end, 1e-12)
+    q_res = float(q[tail].mean())
+    p_res = float(p[tail].mean())
+    m = q_res / p_res if p_res > 0 else float("nan")
+    phi = math.degrees(math.asin(3 * m / (6 + m))) if 0 < m < 3 else float("nan")
+    return {
+        "peak_deviator": float(q[k]), "axial_strain_at_peak": float(ea[k]),
+        "residual_deviator": q_res, "residual_mean_stress": p_res,
+        "friction_angle_residual_deg": phi,
+        "final_axial_strain": float(end), "final_volumetric_strain": float(ev[-1]),
+        "porosity_end": float(n[-1]), "void_ratio_end": float(n[-1] / (1 - n[-1])),
+        "coordination_start": float(h["coordination"][0]),
+        "coordination_end": float(h["coordination"][-1]),
+        "settled": settled,
+    }
+
+
+# ----- the matrix -----------------------------------------------------------------------
+
+def _client(scheduler, workers):
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progress=None):
+    """Run every pending run; return the list of results (finished ones first skipped)."""
+    base = Path(output_dir) / spec.name
+    base.mkdir(parents=True, exist_ok=True)
+    results, pending = {}, []
+    for values in spec.runs():
+        d = base / run_name(values)
+        done = d / "result.json"
+        if done.exists():
+            results[run_name(values)] = json.loads(done.read_text()) | {"skipped": True}
+        else:
+            pending.append((values, d))
+    t0 = time.perf_counter()
+    if pending:
+        from dask.distributed import as_completed
+        client, cluster = _client(scheduler, workers)
+        try:
+            futures = {client.submit(run_one, str(d), spec.decks, values, spec.history,
+                                     spec.history_every, pure=False): values
+                       for values, d in pending}
+            counts = {"done": 0, "failed": 0}
+            if progress:
+                progress(counts, len(futures), len(results))
+            for fut in as_completed(futures):
+                values = futures[fut]
+                try:
+                    res = fut.result()
+                except Exception as e:   # a worker died: report it, go on with the others
+                    res = {"status": "failed", "message": f"{type(e).__name__}: {e}",
+                           "parameters": values}
+                results[run_name(values)] = res
+                counts["done" if res["status"] == "done" else "failed"] += 1
+                if progress:
+                    progress(counts, len(futures), len(results))
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    wall = time.perf_counter() - t0
+    ordered = [results[run_name(v)] for v in spec.runs()]
+    _write_tables(spec, base, ordered)
+    return ordered, wall
+
+
+SUMMARY_FIELDS = ["status", "peak_deviator", "axial_strain_at_peak", "residual_deviator",
+                  "residual_mean_stress", "friction_angle_residual_deg", "final_axial_strain",
+                  "final_volumetric_strain", "porosity_end", "void_ratio_end",
+                  "coordination_start", "coordination_end", "settled", "wall_s", "message"]
+
+
+def _write_tables(spec, base, results):
+    names = list(spec.parameters) + (["SEED"] if spec.seeds else [])
+    with open(base / "summary.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names + SUMMARY_FIELDS)
+        for r in results:
+            w.writerow([r["parameters"].get(n, "") for n in names]
+                       + [r.get(f, "") for f in SUMMARY_FIELDS])
+    if not spec.seeds:
+        return
+    point_names = list(spec.parameters)
+    groups = {}
+    for r in results:
+        key = tuple(r["parameters"].get(n) for n in point_names)
+        groups.setdefault(key, []).append(r)
+    numeric = ["peak_deviator", "axial_strain_at_peak", "residual_deviator", "porosity_end",
+               "void_ratio_end", "coordination_end"]
+    with open(base / "ensemble.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(point_names + ["runs"] + [f"{f}_{s}" for f in numeric for s in ("mean", "std")])
+        for key, rs in groups.items():
+            ok = [r for r in rs if r.get("status") == "done"]
+            row = list(key) + [len(ok)]
+            for f in numeric:
+                v = np.array([r[f] for r in ok], float)
+                row += [v.mean() if v.size else "", v.std(ddof=1) if v.size > 1 else ""]
+            w.writerow(row)
+
+
+# ----- command line ---------------------------------------------------------------------
+
+def _command():
+    import click
+
+    @click.command("sweep")
+    @click.argument("spec", type=click.Path(exists=True, dir_okay=False))
+    @click.option("--set", "assignments", multiple=True, metavar="NAME=V1,V2,...",
+                  help="Override a parameter's list of values; repeatable.")
+    @click.option("--scheduler", default=None, metavar="ADDRESS",
+                  help="Use a running Dask scheduler instead of the embedded local cluster.")
+    @click.option("--workers", type=int, default=None,
+                  help="Worker processes of the local cluster (default: one per core).")
+    @click.option("--output-dir", type=click.Path(file_okay=False), default="sweeps",
+                  show_default=True)
+    @click.option("--quiet", "-q", is_flag=True, help="No progress display.")
+    def sweep_command(spec, assignments, scheduler, workers, output_dir, quiet):
+        """Run the matrix of deck runs that SPEC (TOML) describes, on dask.distributed.
+
+        Finished runs are skipped when the sweep is run again.  Exit status: 0 all runs
+        finished, 1 some failed, 2 the spec is wrong."""
+        overrides = {}
+        for a in assignments:
+            name, sep, vals = a.partition("=")
+            if not sep or not vals:
+                raise click.BadParameter(f"expected NAME=V1,V2 (got {a})", param_hint="--set")
+            overrides[name.strip()] = [v.strip() for v in vals.split(",")]
+        try:
+            sp = load_spec(spec, overrides)
+        except SweepError as e:
+            click.echo(f"error: {e}", err=True)
+            raise SystemExit(2)
+        shown = [0.0]
+
+        def progress(counts, total, known):
+            if quiet:
+                return
+            now = time.perf_counter()
+            finished = counts["done"] + counts["failed"]
+            if finished < total and now - shown[0] < 1.0 and finished:
+                return
+            shown[0] = now
+            click.echo(f"  runs: {counts['done']} done, {counts['failed']} failed, "
+                       f"{total - finished} running or queued "
+                       f"({known - finished - (total - finished)} skipped as finished before)",
+                       err=True)
+
+        results, wall = run_sweep(sp, output_dir, scheduler, workers, progress)
+        failed = [r for r in results if r.get("status") != "done"]
+        for r in failed:
+            click.echo(f"failed: {run_name(r['parameters'])}: {r.get('message', '')}", err=True)
+        click.echo(f"{len(results) - len(failed)} of {len(results)} runs finished in {wall:.1f} s; "
+                   f"table: {Path(output_dir) / sp.name / 'summary.csv'}")
+        raise SystemExit(1 if failed else 0)
+
+    return sweep_command
+
+
+sweep_command = _command()
