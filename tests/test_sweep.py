@@ -90,3 +90,25 @@ def test_tiny_sweep_with_a_failure_and_resume(tmp_path):
     assert sum(1 for r in results2 if r.get("skipped")) == 2
     assert json.loads((base / "MU=0.3,P=-200000.0,SEED=1" / "result.json").read_text())[
         "status"] == "done"
+
+
+def test_critical_state_uses_only_settled_runs(tmp_path):
+    import math
+    from trubal.critical import analyse, plot
+    rows = [
+        {"VIS": "0", "status": "done", "settled": "True", "residual_deviator": "90000",
+         "residual_mean_stress": "130000", "void_ratio_end": "0.58", "coordination_end": "4.5"},
+        {"VIS": "0", "status": "done", "settled": "True", "residual_deviator": "120000",
+         "residual_mean_stress": "173333.33", "void_ratio_end": "0.56", "coordination_end": "4.7"},
+        {"VIS": "1", "status": "done", "settled": "False", "residual_deviator": "1",
+         "residual_mean_stress": "1", "void_ratio_end": "0.5", "coordination_end": "9"},
+        {"VIS": "1", "status": "failed", "settled": ""},
+    ]
+    res = analyse(rows)
+    assert (res["runs"], res["finished"], res["settled"]) == (4, 3, 2)
+    m = 90000 / 130000
+    assert res["friction_angle_deg"][0] == pytest.approx(
+        math.degrees(math.asin(3 * m / (6 + m))), rel=1e-4)
+    assert res["coordination"][0] == pytest.approx(4.6)
+    plot(rows, tmp_path / "c.png")
+    assert (tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"

@@ -68,6 +68,8 @@ def _register():
     main.add_command(plot_command, "plot")
     from .sweep import sweep_command
     main.add_command(sweep_command, "sweep")
+    from .critical import critical_command
+    main.add_command(critical_command, "critical")
 
 
 _register()
