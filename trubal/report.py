@@ -47,6 +47,17 @@ def info(sim, m) -> str:
         f" (mass {'off' if sc.damping.mass_off else 'on'}, stiffness "
         f"{'off' if sc.damping.stiffness_off else 'on'})",
     ]
+    lub = sc.lubrication
+    if lub.on:
+        from .lubrication.constants import METHOD_NAMES
+        name = {v: k for k, v in METHOD_NAMES.items()}[lub.method]
+        lines.append(
+            f"  lubrication viscosity {lub.viscosity:g}  method {name}  grid {lub.grid}  "
+            f"hmin {lub.hmin:g}  hmax {lub.hmax:g}   pairs in the film (last step) "
+            f"{getattr(sim, 'lubricated_pairs', 0)}")
+        lines.append(
+            f"  lubrication iteration-cap hits {lub.cap_hits}   look-ups outside the table "
+            f"{lub.out_of_table}   implicit squeeze updates {lub.implicit_pairs}")
     if sim.box_note:
         lines.append(f"  boxes: {sim.box_note}")
     return "\n".join(lines)

@@ -217,6 +217,19 @@ class Session:
                                     a["ed31"]):
             self.warn("note: ed23 and ed31 are not used (as in TRUBAL 1.51); they are ignored")
 
+    def do_viscosity(self, c):
+        k = c.keywords
+        lub = self.sim.scene.lubrication
+        from .lubrication.constants import METHOD_NAMES
+        current = {v: n for n, v in METHOD_NAMES.items()}[lub.method]
+        method = str(k.get("METHOD", current)).lower()
+        if method not in METHOD_NAMES:
+            raise SessionError(f"VIScosity METHOD must be one of {', '.join(METHOD_NAMES)} "
+                               f"(got {k['METHOD']!r})", "e.g. vis 1 method database")
+        grid = k.get("GRID", lub.grid)
+        self.sim.set_lubrication(c.args["eta"], method, grid, k.get("HMIN", lub.hmin),
+                                 k.get("HMAX", lub.hmax))
+
     def do_gain(self, c):
         self.sim.set_servo_gain(c.args["g"], c.args["edmax"])
 

@@ -16,7 +16,8 @@ from .generate import place_spheres
 from .measure import contact_statistics, solid_volume
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Contacts, Scene)
-from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_LINEAR,
+from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_LINEAR, N_STATS,
+                      STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP, STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001
@@ -128,6 +129,47 @@ class Simulation:
         if mode not in (0, 1):
             raise EngineError(f"servo mode must be 0 or 1 (got {mode:g})")
         self.scene.servo.mode = int(mode)
+
+    def set_lubrication(self, viscosity, method="direct", grid=20, hmin=0.1, hmax=1.0):
+        """VIScosity: pore-fluid lubrication between pairs closer than hmax (0 = off)."""
+        from ..lubrication.constants import METHOD_NAMES
+        if not (math.isfinite(viscosity) and viscosity >= 0.0):
+            raise EngineError(f"the viscosity must be finite and not negative (got {viscosity:g})")
+        name = str(method).lower()
+        if name not in METHOD_NAMES:
+            raise EngineError(f"unknown lubrication method {method!r}: use one of "
+                              f"{', '.join(METHOD_NAMES)}")
+        if int(grid) != grid or grid < 2:
+            raise EngineError(f"the grid must be a whole number of at least 2 (got {grid:g})")
+        for k, v in (("hmin", hmin), ("hmax", hmax)):
+            if not math.isfinite(v):
+                raise EngineError(f"{k} must be a finite number (got {v:g})")
+        if not 0.0 < hmin < hmax:
+            raise EngineError(f"the film limits must satisfy 0 < hmin < hmax (got hmin {hmin:g}, "
+                              f"hmax {hmax:g})")
+        lub = self.scene.lubrication
+        before = self._reach() if self.scene.spheres.count else None
+        lub.viscosity, lub.method, lub.grid = float(viscosity), METHOD_NAMES[name], int(grid)
+        lub.hmin, lub.hmax = float(hmin), float(hmax)
+        # the list range depends on hmax: build it again before the next step if it changed
+        # (not otherwise, so that VIScosity 0 leaves a dry run exactly as it was)
+        if before is not None and self._reach() != before:
+            self.scene.contacts.valid = False
+
+    def _lubrication_arrays(self):
+        """(params, work) for the step loop; the database table is built here, once."""
+        from ..lubrication.constants import M_DATABASE, M_DIRECT, M_THESIS, default_params, work_size
+        lub = self.scene.lubrication
+        params = default_params(hmin=lub.hmin, hmax=lub.hmax)
+        if not lub.on:
+            return params, np.zeros(1)
+        if lub.method == M_DATABASE:
+            from ..lubrication.database import get_database
+            return params, get_database().packed()
+        if lub.method in (M_DIRECT, M_THESIS):
+            # one shared scratch field (no per-pair warm start: params[P_WARM] = 0)
+            return params, np.zeros(work_size(lub.grid))
+        return params, np.zeros(1)
 
     def _refresh_masses(self):
         s = self.scene.spheres
@@ -247,6 +289,10 @@ class Simulation:
         rmin = float(s.radius.min())
         skin = 0.25 * rmin
         margin = skin
+        lub = self.scene.lubrication
+        if lub.on:
+            # every pair with a surface gap up to hmax must be in the list
+            margin = skin + lub.hmax
         reach = 2.0 * float(s.radius.max()) + margin
         return skin, margin, reach
 
@@ -304,7 +350,9 @@ class Simulation:
             self.rebuild_contacts()
         skin, _margin, reach = self._reach()
         scalars = np.array([cell.shear_step, sc.time, c.strain_since_build])
-        stats = np.zeros(3)
+        stats = np.zeros(N_STATS)
+        lub = sc.lubrication
+        lub_params, lub_work = self._lubrication_arrays()
         alpha = sc.damping.mass_coefficient
         beta = sc.damping.stiffness_coefficient
         has_gravity = bool(np.any(sc.gravity != 0.0))
@@ -325,7 +373,8 @@ class Simulation:
                         cell.lengths, scalars, cell.strain_rate,
                         values, active, sc.servo.gain, sc.servo.max_strain_rate, sc.servo.mode,
                         alpha, beta, sc.gravity, has_gravity, has_fixity, self.planar,
-                        skin, reach, OVERLAP_LIMIT, sc.stress, stats)
+                        skin, reach, OVERLAP_LIMIT, sc.stress, stats,
+                        lub.viscosity, lub.method, lub.grid, lub_params, lub_work)
                     done += steps
                     sc.cycle += steps
                     cell.shear_step, sc.time = scalars[CELL_SHEAR_STEP], scalars[CELL_TIME]
@@ -354,6 +403,11 @@ class Simulation:
                     break
         finally:
             report.steps = done
+            if lub.on:
+                lub.cap_hits += int(stats[STAT_LUB_CAP])
+                lub.out_of_table += int(stats[STAT_LUB_OUT])
+                lub.implicit_pairs += int(stats[STAT_LUB_IMPLICIT])
+                self.lubricated_pairs = int(stats[STAT_LUB_PAIRS])
         return report
 
     # ----- measurements -------------------------------------------------------------------

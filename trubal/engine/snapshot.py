@@ -4,6 +4,8 @@ Format (version 1): a numpy ``.npz`` archive (zip of ``.npy`` arrays, readable w
 ``numpy.load(path, allow_pickle=False)``) holding
   meta      uint8 array: UTF-8 JSON with format name and version, scalar settings, RNG state
   checksum  uint8 array: SHA-256 over every other array (name, dtype, shape, bytes; sorted)
+  (the ``lubrication`` settings are optional in meta: files written before VIScosity existed
+  load with lubrication off)
   and one array per field, named ``spheres.position``, ``contacts.shear_force``, ...
 No pickle is written or read.  Saving writes a temporary file in the same folder, flushes it
 to disk and renames it over the target, so an interrupted save never damages an older file.
@@ -19,7 +21,7 @@ import zipfile
 
 import numpy as np
 
-from .state import Cell, Contacts, Damping, Materials, Scene, Servo, Spheres
+from .state import Cell, Contacts, Damping, Lubrication, Materials, Scene, Servo, Spheres
 
 FORMAT = "trubal-snapshot"
 VERSION = 1
@@ -66,6 +68,7 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
         "shear_step": scene.cell.shear_step, "time": scene.time, "cycle": scene.cycle,
         "time_step_fraction": scene.time_step_fraction,
         "damping": vars(scene.damping), "servo": vars(scene.servo),
+        "lubrication": vars(scene.lubrication),
         "contacts": {"strain_since_build": scene.contacts.strain_since_build,
                      "skin": scene.contacts.skin, "valid": scene.contacts.valid},
         "extra": extra.get("meta", {}),
@@ -149,6 +152,7 @@ def _scene_from(a: dict, meta: dict) -> Scene:
                  box_request=int(meta["box_request"]), spheres=spheres, materials=materials,
                  contacts=contacts, damping=Damping(**meta["damping"]),
                  servo=Servo(**meta["servo"]),
+                 lubrication=Lubrication(**meta.get("lubrication", {})),
                  time_step_fraction=float(meta["time_step_fraction"]),
                  gravity=a["gravity"].copy(), time=float(meta["time"]), cycle=int(meta["cycle"]),
                  stress=a["stress"].copy())

@@ -133,6 +133,27 @@ class Servo:
 
 
 @dataclass
+class Lubrication:
+    """Pore-fluid settings of the VIScosity command; viscosity 0 means off.
+
+    ``method`` is a code of trubal.lubrication.constants (0 closed, 1 direct, 2 thesis,
+    3 database).  ``cap_hits`` and ``out_of_table`` count, over the whole run, the pair solves
+    that reached their iteration cap and the database look-ups outside the table."""
+    viscosity: float = 0.0
+    method: int = 1
+    grid: int = 20
+    hmin: float = 0.1
+    hmax: float = 1.0
+    cap_hits: int = 0
+    out_of_table: int = 0
+    implicit_pairs: int = 0
+
+    @property
+    def on(self) -> bool:
+        return self.viscosity > 0.0
+
+
+@dataclass
 class Contacts:
     """Verlet neighbour list in CSR form with the history each pair carries.
 
@@ -167,6 +188,7 @@ class Scene:
     contacts: Contacts = field(default_factory=Contacts)
     damping: Damping = field(default_factory=Damping)
     servo: Servo = field(default_factory=Servo)
+    lubrication: Lubrication = field(default_factory=Lubrication)
     time_step_fraction: float = 0.05
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     time: float = 0.0

@@ -1,7 +1,7 @@
 """The compiled step loop: one call runs many steps, with the servo inside.
 
 Each step: contact forces (the contact-law kernel), body forces (only when switched on),
-the cell stress, the servo, motion, and the cell's own deformation.  The loop returns early when
+lubrication forces (only when VIScosity is positive; lubrication_pass.py), the cell stress, the servo, motion, and the cell's own deformation.  The loop returns early when
 the neighbour list must be rebuilt or when the state stops making physical sense, so the Python
 driver only acts at those points and at the chunk boundaries it asks for.
 
@@ -12,6 +12,7 @@ import numpy as np
 
 from .contact_linear import linear_contact_pass
 from .gravity import add_gravity
+from .lubrication_pass import lubrication_pass
 from .motion import advance
 from .periodic import wrap_positions
 from .servo import servo_update
@@ -27,6 +28,9 @@ STATUS_OVERLAP = 3
 CELL_SHEAR_STEP, CELL_TIME, CELL_STRAIN_SINCE_BUILD = 0, 1, 2
 # indices into the `stats` array filled by the loop
 STAT_CONTACTS, STAT_SLIDING, STAT_WORST_OVERLAP = 0, 1, 2
+# lubrication: pairs with a fluid force in the last step, then counts summed over the steps run
+STAT_LUB_PAIRS, STAT_LUB_CAP, STAT_LUB_OUT, STAT_LUB_IMPLICIT = 3, 4, 5, 6
+N_STATS = 7
 
 
 @nb.njit(cache=True)
@@ -37,7 +41,8 @@ def run_steps(max_steps, dt,
               lengths, cell_scalars, strain_rate,
               servo_values, servo_active, servo_gain, servo_max_rate, servo_mode,
               alpha, beta, gravity, has_gravity, has_fixity, planar,
-              skin, pair_reach, overlap_limit, stress, stats):
+              skin, pair_reach, overlap_limit, stress, stats,
+              lub_eta, lub_method, lub_grid, lub_params, lub_work):
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -52,6 +57,8 @@ def run_steps(max_steps, dt,
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
+    lubricated = lub_eta > 0.0
+    lub_count = np.zeros(n if lubricated else 0, np.int64)
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
@@ -69,6 +76,15 @@ def run_steps(max_steps, dt,
             count_next[:] = 0
         if has_gravity:
             add_gravity(force, mass, gravity)
+        if lubricated:
+            n_l, n_cap, n_out, n_imp = lubrication_pass(
+                pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
+                strain_rate, dt, lub_eta, lub_method, lub_grid, lub_params, lub_work,
+                lub_count, force, stress_sum)
+            stats[STAT_LUB_PAIRS] = n_l
+            stats[STAT_LUB_CAP] += n_cap
+            stats[STAT_LUB_OUT] += n_out
+            stats[STAT_LUB_IMPLICIT] += n_imp
         volume = lengths[0] * lengths[1] * lengths[2]
         for a in range(3):
             for b in range(3):

@@ -75,8 +75,7 @@ SPECS = [
     # trubal's own
     Spec("VIScosity", [P("eta")], keywords={"METHOD": P("method", T), "GRID": P("n", I),
                                             "HMIN": P("hmin"), "HMAX": P("hmax")},
-         usage="VIScosity eta [METHOD direct|database|closed|thesis] [GRID n] [HMIN h] [HMAX h]",
-         available=False),
+         usage="VIScosity eta [METHOD direct|database|closed|thesis] [GRID n] [HMIN h] [HMAX h]"),
     Spec("HELP", [P("word", T, True, "")], usage="HELP [command]"),
 ]
 

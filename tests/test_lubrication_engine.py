@@ -1,0 +1,212 @@
+"""Lubrication in the step loop (VIScosity): stability, forces, switches, save + restart."""
+import io
+
+import numpy as np
+import pytest
+
+from trubal.batch import run_deck
+from trubal.engine.simulation import EngineError, Simulation
+from trubal.lubrication import squeeze_force
+from trubal.session import Options, Session, SessionError
+
+R, RHO, KN = 10.0, 1.0, 1e6
+
+
+def pair(eta, method="closed", v=1.0, gap=0.5, frac=0.2):
+    """Two R = 10 spheres on the x axis, gap `gap`, closing at relative speed v (v < 0 parts)."""
+    sim = Simulation([100, 100, 100], 2)
+    sim.set_radius(R, 1)
+    sim.set_density(RHO, 1)
+    sim.set_normal_stiffness(KN, 1, 1)
+    sim.set_shear_stiffness(KN, 1, 1)
+    sim.set_time_step_fraction(frac)
+    sim.create(30, 50, 50, 1, 1)
+    sim.create(30 + 2 * R + gap, 50, 50, 1, 1)
+    s = sim.scene.spheres
+    s.velocity[0, 0] = 0.5 * v
+    s.velocity[1, 0] = -0.5 * v
+    if eta:
+        sim.set_lubrication(eta, method)
+    return sim
+
+
+def gap_and_speed(sim):
+    s = sim.scene.spheres
+    return s.position[1, 0] - s.position[0, 0] - 2 * R, s.velocity[1, 0] - s.velocity[0, 0]
+
+
+def energy(sim):
+    s = sim.scene.spheres
+    h, _ = gap_and_speed(sim)
+    ke = 0.5 * float(np.sum(s.mass[:, None] * s.velocity ** 2))
+    return ke + (0.5 * KN * h * h if h < 0 else 0.0)
+
+
+@pytest.mark.parametrize("method", ["closed", "database"])
+@pytest.mark.parametrize("eta", [100.0, 1e6])
+def test_stiff_film_stops_the_pair_without_overshoot(eta, method):
+    sim = pair(eta, method)
+    gaps, speeds = [], []
+    for _ in range(300):
+        sim.cycle(1)
+        h, w = gap_and_speed(sim)
+        gaps.append(h)
+        speeds.append(w)
+    gaps, speeds = np.array(gaps), np.array(speeds)
+    assert np.all(np.isfinite(gaps)) and np.all(np.isfinite(speeds))
+    assert gaps.min() > 0.0                       # comes to rest in the film, no contact
+    assert np.all(np.diff(gaps) <= 1e-12)         # never moves back out (no overshoot)
+    assert np.all(speeds <= 1e-9)                 # approach velocity never reversed
+    assert abs(speeds[-1]) < 1e-6
+    assert sim.scene.lubrication.implicit_pairs > 0
+
+
+def test_energy_never_grows_through_contact():
+    sim = pair(1.0, "closed", v=2.0)     # moderate film: the pair reaches contact and bounces
+    e0 = energy(sim)
+    es = []
+    for _ in range(400):
+        sim.cycle(1)
+        es.append(energy(sim))
+    es = np.array(es)
+    assert np.all(np.isfinite(es))
+    assert es.max() <= e0 * (1 + 1e-2)            # leapfrog's half-step velocities wobble a little
+    assert es[-1] < e0                            # the fluid took energy out
+    h, w = gap_and_speed(sim)
+    assert w > 0.0                                # it did bounce (the film is not a glue)
+
+
+@pytest.mark.parametrize("method", ["closed", "database"])
+def test_separating_pair_feels_no_force(method):
+    sim = pair(10.0, method, v=-1.0, gap=0.3)
+    sim.cycle(1)
+    assert np.all(sim.scene.spheres.force == 0.0)
+    _, w = gap_and_speed(sim)
+    assert w == pytest.approx(1.0, rel=0, abs=1e-15)
+
+
+def test_closed_force_in_engine_equals_squeeze_force():
+    eta = 1e-3                           # explicit regime: c dt / m* << 0.5
+    sim = pair(eta, "closed", v=1.0, gap=0.5)
+    sim.cycle(1)
+    expect = squeeze_force(R, R, 0.5, -1.0, eta, 0.1, 1.0, True)
+    f = sim.scene.spheres.force
+    assert expect > 0
+    assert f[1, 0] == pytest.approx(expect, rel=1e-12)
+    assert f[0, 0] == pytest.approx(-expect, rel=1e-12)
+    assert sim.scene.contacts.normal_force[0] == 0.0      # never a solid force
+    assert sim.scene.lubrication.implicit_pairs == 0
+
+
+def test_validation():
+    sim = pair(0.0)
+    for bad in (dict(viscosity=-1), dict(viscosity=float("nan")), dict(viscosity=1, grid=1),
+                dict(viscosity=1, hmin=0.0), dict(viscosity=1, hmin=1.0, hmax=0.5),
+                dict(viscosity=1, method="nope")):
+        with pytest.raises(EngineError):
+            sim.set_lubrication(**bad)
+    assert not sim.scene.lubrication.on
+    ses = Session(out=io.StringIO(), err=io.StringIO(), options=Options())
+    ses.execute("start 100 100 100 0 10 0")
+    with pytest.raises(SessionError, match="METHOD"):
+        ses.execute("vis 1 method magic")
+    with pytest.raises(EngineError, match="hmin"):
+        ses.execute("vis 1 hmin 2 hmax 1")
+    ses.execute("VIScosity 0.5 METHOD closed GRID 8 HMIN 0.05 HMAX 0.8")
+    lub = ses.sim.scene.lubrication
+    assert (lub.viscosity, lub.method, lub.grid, lub.hmin, lub.hmax) == (0.5, 0, 8, 0.05, 0.8)
+
+
+SETUP = """start 60 60 60 27 40 0
+rad 4 1
+rad 6 2
+gen 10 2 1
+gen 25 1 1
+no 1e8 1 1
+sh 1e8 1 1
+fric 0.3 1 1
+dens 1000 1
+dens 1000 2
+damp .5 .25 0 0
+frac 0.1
+grid -0.1 -0.1 -0.1 0 0 0
+c 600
+grid 0 0 0 0 0 0
+gain 2e-8 1e-2
+"""
+
+
+def run(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    out, err = io.StringIO(), io.StringIO()
+    code = run_deck(str(p), options=Options(workdir=str(tmp_path)), out=out, err=err)
+    assert code == 0, err.getvalue()
+    return out.getvalue()
+
+
+def state(path):
+    sim, _ = Simulation.from_snapshot(str(path))
+    s, c = sim.scene.spheres, sim.scene.contacts
+    return sim, [s.position, s.velocity, s.angular_velocity, c.shear_force, c.normal_force,
+                 sim.scene.cell.lengths, sim.scene.stress]
+
+
+def test_viscosity_zero_is_bit_identical_to_dry(tmp_path):
+    tail = "c 200 s0=-2e5\nsave {}\n"
+    run(tmp_path, "dry.dat", SETUP + tail.format("dry.sav"))
+    run(tmp_path, "zero.dat", SETUP + "vis 0\n" + tail.format("zero.sav"))
+    _, a = state(tmp_path / "dry.sav")
+    _, b = state(tmp_path / "zero.sav")
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y)
+
+
+def test_lubricated_save_restart_continues_bit_identically(tmp_path):
+    lub = "vis 2e4 method closed hmax 0.6\n"
+    run(tmp_path, "one.dat", SETUP + lub + "c 100 s0=-2e5\nc 100 s0=-2e5\nsave one.sav\n"
+        "print info\n")
+    run(tmp_path, "a.dat", SETUP + lub + "c 100 s0=-2e5\nsave half.sav\n")
+    out = run(tmp_path, "b.dat", "restart half.sav\nc 100 s0=-2e5\nsave two.sav\nprint info\n")
+    one, a = state(tmp_path / "one.sav")
+    two, b = state(tmp_path / "two.sav")
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y)
+    assert two.scene.lubrication.viscosity == 2e4
+    assert one.scene.lubrication.implicit_pairs + one.scene.lubrication.cap_hits >= 0
+    assert "lubrication viscosity 20000" in out and "iteration-cap hits" in out
+    # the film changed the run
+    run(tmp_path, "dry.dat", SETUP + "c 200 s0=-2e5\nsave dry.sav\n")
+    _, d = state(tmp_path / "dry.sav")
+    assert not np.array_equal(d[0], a[0])
+
+
+def test_old_snapshot_without_lubrication_key_loads(tmp_path):
+    import json
+    from trubal.engine import snapshot
+    sim = pair(0.0)
+    arrays = snapshot.to_arrays(sim.scene, {"meta": {"rng": sim.rng.bit_generator.state}})
+    meta = json.loads(arrays["meta"].tobytes().decode())
+    del meta["lubrication"]
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    del arrays["checksum"]
+    arrays["checksum"] = snapshot._checksum(arrays)
+    path = tmp_path / "old.sav"
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    back, _ = Simulation.from_snapshot(str(path))
+    assert not back.scene.lubrication.on
+
+
+def test_direct_method_in_engine_matches_pair_force_and_list_reaches_hmax():
+    from trubal.lubrication import default_params, pair_force, work_size
+    eta = 1e-3
+    sim = pair(eta, "direct", v=1.0, gap=0.5)
+    sim.scene.lubrication.grid = 8
+    skin, margin, _ = sim._reach()
+    assert margin == skin + sim.scene.lubrication.hmax
+    sim.cycle(1)
+    fz = pair_force(1, R, R, 0.5, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, eta, 8,
+                    default_params(), np.zeros(work_size(8)))[0]
+    assert fz > 0
+    assert sim.scene.spheres.force[1, 0] == pytest.approx(fz, rel=1e-9)
