@@ -105,6 +105,8 @@ def load(path: str):
         raise SnapshotError(f"no such file: {path}") from None
     except OSError as e:
         raise SnapshotError(f"cannot read {path}: {e.strerror}") from None
+    except ValueError as e:   # e.g. a NUL character in the name
+        raise SnapshotError(f"cannot read {path!r}: {e}") from None
     if not raw.startswith(b"PK"):
         raise SnapshotError(f"{path} is not a trubal snapshot (not an .npz archive)")
     try:
@@ -112,6 +114,11 @@ def load(path: str):
             arrays = {k: z[k] for k in z.files}
     except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as e:
         raise SnapshotError(f"{path} is damaged or truncated ({type(e).__name__}: {e})") from None
+    odd = sorted(k for k, v in arrays.items() if not isinstance(v, np.ndarray)
+                 or v.dtype.hasobject)
+    if odd:   # a member that is not a plain .npy array (np.load hands back its raw bytes)
+        raise SnapshotError(f"{path} is not a trubal snapshot (member {odd[0]!r} is not a "
+                            f"numeric array)")
     if "meta" not in arrays or "checksum" not in arrays:
         raise SnapshotError(f"{path} is not a trubal snapshot (no meta/checksum)")
     try:
