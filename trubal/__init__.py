@@ -2,3 +2,40 @@
 periodic cell, with a Reynolds-equation pore-fluid lubrication plugin."""
 
 __version__ = "0.1.0"
+
+
+KERNEL_PACKAGES = ("engine", "lubrication")   # the subpackages that hold numba kernels
+
+
+def _compiled_kernel_cache():
+    """Keep numba's compiled kernels in a folder named by a hash of trubal's own sources.
+
+    Numba checks only the file of a cached function, so a kernel that calls a kernel in another
+    file (the step loop calls the contact law, the lubrication pass, ...) would keep a stale
+    compiled copy after that other file changed.  One folder per source state makes any change
+    recompile, and a second start with unchanged sources is quick.  NUMBA_CACHE_DIR, when set
+    by the user, wins."""
+    import hashlib
+    import os
+    import sys
+    if "NUMBA_CACHE_DIR" in os.environ:
+        return
+    here = os.path.dirname(os.path.abspath(__file__))
+    h = hashlib.sha256(__version__.encode())
+    for sub in KERNEL_PACKAGES:
+        folder = os.path.join(here, sub)
+        for f in sorted(os.listdir(folder)):
+            if f.endswith(".py"):
+                with open(os.path.join(folder, f), "rb") as fh:
+                    h.update(f.encode())
+                    h.update(fh.read())
+    base = os.environ.get("TRUBAL_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "trubal")
+    path = os.path.join(base, "kernels", h.hexdigest()[:16])
+    os.environ["NUMBA_CACHE_DIR"] = path
+    if "numba" in sys.modules:   # numba read its settings already: tell it directly
+        sys.modules["numba"].config.CACHE_DIR = path
+
+
+_compiled_kernel_cache()
