@@ -80,7 +80,7 @@ def run_deck(path: str, strict=False, options: Options | None = None, out=None, 
                 print(e.format(where), file=err)
                 return EXIT_ERROR
             except EngineError as e:
-                print(f"{where}: error: {e}", file=err)
+                print(f"{where}: error: {e}{_engine_context(line)}", file=err)
                 return EXIT_ERROR
             except StopSession:
                 break
@@ -91,6 +91,19 @@ def run_deck(path: str, strict=False, options: Options | None = None, out=None, 
         session.close()
         for sig, h in old.items():
             signal.signal(sig, h)
+
+
+def _engine_context(line):
+    """The line an engine refusal came from, and where to read about the command."""
+    from .language.commands import parse_line
+    try:
+        cmd = parse_line(line)
+    except InputError:
+        cmd = None
+    text = f"\n  in: {line.strip()}"
+    if cmd is not None:
+        text += f"\n  suggestion: see 'help {cmd.name}' for the values it accepts"
+    return text
 
 
 def _emergency(session, path, name, where, err):

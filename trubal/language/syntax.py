@@ -98,6 +98,15 @@ def matches(word: str, name: str) -> bool:
     return name.upper().startswith(w) and len(w) >= min_length(name)
 
 
+def _unique_prefix(name: str, names) -> str:
+    """The shortest abbreviation of ``name`` that no other of ``names`` accepts."""
+    for k in range(min_length(name), len(name) + 1):
+        word = name[:k]
+        if all(n == name or not matches(word, n) for n in names):
+            return word.lower() if k == len(name) else word.lower() + "..."
+    return name.lower()
+
+
 def resolve(word: str, names, what: str, tok: Token | None = None) -> str:
     """The one name that ``word`` abbreviates, or an InputError naming the candidates."""
     exact = [n for n in names if n.upper() == word.upper()]
@@ -109,7 +118,7 @@ def resolve(word: str, names, what: str, tok: Token | None = None) -> str:
     if len(found) > 1:
         raise InputError(f"'{word}' is ambiguous: it could be {', '.join(found)}", tok,
                          expected=f"a longer abbreviation of one {what}",
-                         suggestion=" or ".join(f"{n[:min_length(n)].lower()}..." for n in found))
+                         suggestion=" or ".join(_unique_prefix(n, names) for n in found))
     close = [n for n in names if n.upper().startswith(word.upper()[:2])]
     close += [n for n in difflib.get_close_matches(word.upper(), [n.upper() for n in names], 3, 0.6)
               if n not in close]
