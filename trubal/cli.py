@@ -15,7 +15,14 @@ from . import __version__
 def main(ctx):
     """trubal: DEM of spheres in a periodic cell, driven by TRUBAL 1.51 commands.
 
-    With no subcommand, opens the interactive session."""
+    With no subcommand, opens the interactive session (history in ~/.trubal_history or
+    $TRUBAL_HISTORY, Tab completion, Ctrl-C stops a long cycle); with standard input not a
+    terminal it reads the lines plainly.
+
+    Results go to stdout, messages to stderr.  Exit status: 0 done; 1 an error that a
+    subcommand reports (a history that cannot be plotted ...); 2 a bad deck line, a failed
+    line of a piped session, or bad command-line usage; 3 the run became unstable; 130
+    interrupted."""
     if ctx.invoked_subcommand is None:
         from .repl import run_repl
         sys.exit(run_repl())
@@ -31,15 +38,24 @@ def main(ctx):
               help="Folder for histories, snapshots and TRUBAL.OUT (default: here).")
 @click.option("--set", "assignments", multiple=True, metavar="NAME=VALUE",
               help="Give a deck parameter ($NAME or ${NAME} in the deck); repeatable.")
-def run(decks, strict, quiet, history_every, output_dir, assignments):
+@click.option("--vtk-every", type=click.IntRange(min=0), default=0, metavar="N",
+              help="Write a VTK series <deck>.pvd (spheres, contacts, cell) every N cycles "
+                   "into the output folder, for ParaView (0: none).")
+def run(decks, strict, quiet, history_every, output_dir, assignments, vtk_every):
     """Run decks in order, as separate TRUBAL runs in one folder.
+
+    On a terminal a Cycle longer than a second shows a progress bar (on stderr; not with
+    --quiet); without a terminal nothing extra is printed.
 
     Exit status: 0 done, 2 an error in a deck, 3 the run became unstable, 130 interrupted."""
     from .batch import run_deck
+    from .progress import CycleProgress
     from .session import Options
     os.makedirs(output_dir, exist_ok=True)
-    opts = Options(history_every=history_every, workdir=output_dir)
+    opts = Options(history_every=history_every, workdir=output_dir, vtk_every=vtk_every)
     out = open(os.devnull, "w") if quiet else sys.stdout
+    progress = None if quiet else CycleProgress()
+    progress = progress if progress is not None and progress.enabled else None
     from .language.parameters import check_decks, parse_assignments
     try:
         values = parse_assignments(assignments)
@@ -48,7 +64,8 @@ def run(decks, strict, quiet, history_every, output_dir, assignments):
         click.echo(f"error: {e}", err=True)
         sys.exit(2)
     for deck in decks:
-        code = run_deck(deck, strict=strict, options=opts, out=out, parameters=values)
+        code = run_deck(deck, strict=strict, options=opts, out=out, parameters=values,
+                        progress=progress)
         if code:
             sys.exit(code)
 

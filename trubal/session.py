@@ -45,6 +45,7 @@ class StopSession(Exception):
 class Options:
     history_every: int = 50      # cycles between regular history rows
     workdir: str = "."
+    vtk_every: int = 0           # `trubal run --vtk-every N`: a VTK series every N cycles
 
 
 class Session:
@@ -108,7 +109,7 @@ class Session:
         return result
 
     def _check_order(self, cmd: Command):
-        free = {"HELP", "Stop", "Log", "New"}
+        free = {"HELP", "Stop", "Log", "New", "CALL"}
         if cmd.name == "Restart" and (self.sim is not None or self.commands_done > 0):
             raise SessionError("Restart may only be the first command of a run or the first "
                                "after New", "give New first (the current problem is lost)"
@@ -272,7 +273,9 @@ class Session:
                 self.history.record(s.measure(), "cycle")
             if self.progress:
                 self.progress(s.scene.cycle - start_cycle, total, s)
+            self._vtk_chunk(s)
 
+        self._progress_hook("start", n, targets, sim)
         note_before = sim.box_note
         try:
             rep = sim.cycle(n, targets, chunk_callback=after_chunk, interrupt=self.interrupt,
@@ -281,6 +284,7 @@ class Session:
             self.flush()
             raise
         finally:
+            self._progress_hook("end")
             if sim.box_note and sim.box_note != note_before:
                 self.warn("note: " + sim.box_note)
         self.unsaved = True
@@ -329,6 +333,104 @@ class Session:
     def do_help(self, c):
         from .help import help_text
         self.say(help_text(c.args["word"]))
+
+    # ----- trubal's own: VTK output and CALL ------------------------------------------------
+    def _progress_hook(self, name, *args):
+        """A progress object may have start(total, targets, sim) and end() (trubal.progress)."""
+        hook = getattr(self.progress, name, None)
+        if callable(hook):
+            hook(*args)
+
+    def do_vtk(self, c):
+        from .vtk_output import VtkSeries, write_vtk
+        path = os.path.normpath(os.path.join(self.options.workdir, c.args["file"]))
+        every = c.keywords.get("EVERY")
+        if every is not None and every < 0:
+            raise SessionError("VTK EVERY needs a number of cycles >= 0", "e.g. vtk out/run "
+                               "every 500, or every 0 to stop the series")
+        try:
+            if every is None:
+                files = write_vtk(self.sim, path)
+                self.say(f"wrote {', '.join(files)} at cycle {self.sim.scene.cycle}")
+                return
+            if every == 0:
+                self.vtk_series = None
+                self.say("VTK series stopped")
+                return
+            folder, name = os.path.split(path)
+            series = VtkSeries(folder or ".", name)
+            series.write(self.sim)
+        except (OSError, ImportError) as e:
+            raise SessionError(f"cannot write VTK files {c.args['file']}: {e}",
+                               "check that the folder can be written") from None
+        self._start_series(series, every)
+        self.say(f"VTK series {series.pvd_path}: written now and every {every} cycles")
+
+    def _start_series(self, series, every):
+        self.vtk_series = series
+        self.vtk_every = every
+        self.vtk_sim = self.sim
+        self.vtk_last = self.sim.scene.cycle // every
+
+    def _vtk_chunk(self, sim):
+        """After a chunk of a Cycle: the next step of a VTK series when a multiple of its
+        interval has been passed (so at the chunk boundary, every 50 cycles, at or after it)."""
+        series = getattr(self, "vtk_series", None)
+        if series is None and self.options.vtk_every > 0:
+            from .vtk_output import VtkSeries
+            stem = (self.history_name or "trubal.history.csv").replace(".history.csv", "")
+            self.vtk_runs = getattr(self, "vtk_runs", 0) + 1
+            name = stem if self.vtk_runs == 1 else f"{stem}-{self.vtk_runs}"
+            series = VtkSeries(self.options.workdir, name)
+            self._start_series(series, self.options.vtk_every)
+            self.vtk_last = (sim.scene.cycle - 1) // self.vtk_every   # from the next multiple
+        if series is None:
+            return
+        if self.vtk_sim is not sim:       # a new problem (New, Restart): the series ends
+            self.vtk_series = None
+            if self.options.vtk_every > 0:
+                self._vtk_chunk(sim)
+            return
+        k = sim.scene.cycle // self.vtk_every
+        if k > self.vtk_last:
+            series.write(sim)
+            self.vtk_last = k
+
+    def do_call(self, c):
+        """Run the lines of a deck here, as if typed; Stop in it ends the deck only."""
+        depth = getattr(self, "call_depth", 0)
+        if depth >= 8:
+            raise SessionError("CALL is nested more than 8 deep", "a deck may be calling itself")
+        name = c.args["file"]
+        path = name if os.path.exists(name) else os.path.join(self.options.workdir, name)
+        try:
+            with open(path, encoding="utf-8", errors="replace") as fh:
+                lines = fh.read().splitlines()
+        except OSError as e:
+            raise SessionError(f"cannot read {name}: {e.strerror}", "check the file name") from None
+        self.call_depth = depth + 1
+        try:
+            for number, line in enumerate(lines, start=1):
+                where = f"{name}:{number}"
+                try:
+                    result = self.execute(line)
+                except UnknownCommand as e:
+                    self.warn(e.format(where).replace(": error:", ": warning:", 1)
+                              + "\n  (line skipped)")
+                    continue
+                except (InputError, SessionError) as e:
+                    token = getattr(e, "token", None)
+                    at = f":{token.column}" if token is not None else ""
+                    raise SessionError(f"{where}{at}: {e.message}", e.suggestion or
+                                       getattr(e, "expected", "")) from None
+                except StopSession:
+                    return
+                if getattr(result, "interrupted", False) or (self.interrupt and
+                                                             self.interrupt()):
+                    self.warn(f"{where}: CALL {name} interrupted; the lines after it are not run")
+                    return
+        finally:
+            self.call_depth = depth
 
 
 def command_names():

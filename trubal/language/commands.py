@@ -77,6 +77,8 @@ SPECS = [
                                             "HMIN": P("hmin"), "HMAX": P("hmax")},
          usage="VIScosity eta [METHOD direct|database|closed|thesis] [GRID n] [HMIN h] [HMAX h]"),
     Spec("HELP", [P("word", T, True, "")], usage="HELP [command]"),
+    Spec("VTK", [P("file", T)], keywords={"EVERY": P("n", I)}, usage="VTK file [EVERY n]"),
+    Spec("CALL", [P("file", T)], usage="CALL file"),
 ]
 
 BY_NAME = {s.name: s for s in SPECS}
