@@ -355,7 +355,10 @@ class Simulation:
         lub_params, lub_work = self._lubrication_arrays()
         alpha = sc.damping.mass_coefficient
         beta = sc.damping.stiffness_coefficient
-        has_gravity = bool(np.any(sc.gravity != 0.0))
+        # effects that are off go in as None: the loop is compiled without them
+        gravity = sc.gravity if np.any(sc.gravity != 0.0) else None
+        lubrication = ((float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
+                        lub_work) if lub.viscosity > 0.0 else None)
         has_fixity = bool(np.any(s.fixity))
         mat = sc.materials
         done = 0
@@ -372,9 +375,8 @@ class Simulation:
                         mat.normal_stiffness, mat.shear_stiffness, mat.friction, LAW_LINEAR,
                         cell.lengths, scalars, cell.strain_rate,
                         values, active, sc.servo.gain, sc.servo.max_strain_rate, sc.servo.mode,
-                        alpha, beta, sc.gravity, has_gravity, has_fixity, self.planar,
-                        skin, reach, OVERLAP_LIMIT, sc.stress, stats,
-                        lub.viscosity, lub.method, lub.grid, lub_params, lub_work)
+                        alpha, beta, gravity, has_fixity, self.planar,
+                        skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication)
                     done += steps
                     sc.cycle += steps
                     cell.shear_step, sc.time = scalars[CELL_SHEAR_STEP], scalars[CELL_TIME]

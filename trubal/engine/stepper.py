@@ -6,6 +6,10 @@ the neighbour list must be rebuilt or when the state stops making physical sense
 driver only acts at those points and at the chunk boundaries it asks for.
 
 Adding an effect: write its kernel in a module of its own and call it here behind its switch.
+An effect that is off is passed as None: numba then compiles a version of this loop without
+that effect's code at all (it prunes `if x is not None` branches on None arguments), so a dry
+scene neither runs nor even compiles the lubrication kernels, and a scene without gravity has
+no gravity code in its loop.
 """
 import numba as nb
 import numpy as np
@@ -40,9 +44,10 @@ def run_steps(max_steps, dt,
               kn_table, ks_table, mu_table, law,
               lengths, cell_scalars, strain_rate,
               servo_values, servo_active, servo_gain, servo_max_rate, servo_mode,
-              alpha, beta, gravity, has_gravity, has_fixity, planar,
-              skin, pair_reach, overlap_limit, stress, stats,
-              lub_eta, lub_method, lub_grid, lub_params, lub_work):
+              alpha, beta, gravity, has_fixity, planar,
+              skin, pair_reach, overlap_limit, stress, stats, lubrication):
+    """``gravity``: None or the acceleration (3,); ``lubrication``: None or the tuple
+    (viscosity, method, grid, params, work) of lubrication_pass."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -57,8 +62,7 @@ def run_steps(max_steps, dt,
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
-    lubricated = lub_eta > 0.0
-    lub_count = np.zeros(n if lubricated else 0, np.int64)
+    lub_count = np.zeros(n if lubrication is not None else 0, np.int64)
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
@@ -74,9 +78,10 @@ def run_steps(max_steps, dt,
         if beta > 0.0:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
-        if has_gravity:
+        if gravity is not None:
             add_gravity(force, mass, gravity)
-        if lubricated:
+        if lubrication is not None:
+            lub_eta, lub_method, lub_grid, lub_params, lub_work = lubrication
             n_l, n_cap, n_out, n_imp = lubrication_pass(
                 pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
                 strain_rate, dt, lub_eta, lub_method, lub_grid, lub_params, lub_work,
