@@ -119,11 +119,12 @@ def resolve(word: str, names, what: str, tok: Token | None = None) -> str:
         raise InputError(f"'{word}' is ambiguous: it could be {', '.join(found)}", tok,
                          expected=f"a longer abbreviation of one {what}",
                          suggestion=" or ".join(_unique_prefix(n, names) for n in found))
-    close = [n for n in names if n.upper().startswith(word.upper()[:2])]
-    close += [n for n in difflib.get_close_matches(word.upper(), [n.upper() for n in names], 3, 0.6)
-              if n not in close]
     named = {n.upper(): n for n in names}
-    close = [named.get(c.upper(), c) for c in close][:4]
+    close = [n for n in names if n.upper().startswith(word.upper()[:2])]
+    for c in difflib.get_close_matches(word.upper(), list(named), 3, 0.6):
+        if named[c] not in close:
+            close.append(named[c])
+    close = close[:4]
     suggestion = ("did you mean " + " or ".join(close) + "?") if close else ""
     raise InputError(f"'{word}' is not a {what}", tok, expected=f"a {what}",
                      suggestion=suggestion or f"type 'help' for the list of {what}s")
