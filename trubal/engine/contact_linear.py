@@ -22,7 +22,9 @@ import numpy as np
 from .periodic import branch_vector
 
 
-@nb.njit(cache=True)
+# error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
+# for non-finite values every step instead)
+@nb.njit(cache=True, error_model="numpy")
 def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
                         shear_force, normal_force, sliding,
                         kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
@@ -36,6 +38,8 @@ def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
     n_contacts = 0
     n_sliding = 0
     worst = 0.0
+    # stress sums kept in registers, written to the array once at the end
+    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
     for p in range(first.shape[0]):
         i = first[p]
         j = second[p]
@@ -81,9 +85,11 @@ def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         sy -= sn * ny
         sz -= sn * nz
         if old > 0.0:
-            now = sx * sx + sy * sy + sz * sz
+            now = old - sn * sn
             if now > 0.0:
-                f = np.sqrt(old / now)
+                # sqrt(old / now) to second order in the tilt (sn^2/old ~ (omega dt)^2)
+                q = sn * sn / now
+                f = 1.0 + q * (0.5 - 0.125 * q)
                 sx *= f
                 sy *= f
                 sz *= f
@@ -144,13 +150,22 @@ def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         moment[j, 0] -= rj * cx
         moment[j, 1] -= rj * cy
         moment[j, 2] -= rj * cz
-        stress_sum[0, 0] += fx * dx
-        stress_sum[0, 1] += fx * dy
-        stress_sum[0, 2] += fx * dz
-        stress_sum[1, 0] += fy * dx
-        stress_sum[1, 1] += fy * dy
-        stress_sum[1, 2] += fy * dz
-        stress_sum[2, 0] += fz * dx
-        stress_sum[2, 1] += fz * dy
-        stress_sum[2, 2] += fz * dz
+        s00 += fx * dx
+        s01 += fx * dy
+        s02 += fx * dz
+        s10 += fy * dx
+        s11 += fy * dy
+        s12 += fy * dz
+        s20 += fz * dx
+        s21 += fz * dy
+        s22 += fz * dz
+    stress_sum[0, 0] += s00
+    stress_sum[0, 1] += s01
+    stress_sum[0, 2] += s02
+    stress_sum[1, 0] += s10
+    stress_sum[1, 1] += s11
+    stress_sum[1, 2] += s12
+    stress_sum[2, 0] += s20
+    stress_sum[2, 1] += s21
+    stress_sum[2, 2] += s22
     return n_contacts, n_sliding, worst

@@ -11,7 +11,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
             alpha, dt, lengths, strain_rate, drift, planar):
     """Update velocities and positions; return the largest squared drift since the list build."""

@@ -16,10 +16,23 @@ def branch_vector(pos, i, j, lengths, shear_step):
     elif dy < -0.5 * ly:
         dy += ly
         dx += shear_step
+    # centres are wrapped into the cell, so one or two corrections suffice (the shear step
+    # lies in [0, Lx) and can add one more); comparisons are cheaper than floor divisions
     lx = lengths[0]
-    dx -= lx * np.floor(dx / lx + 0.5)
+    hx = 0.5 * lx
+    if dx > hx:
+        dx -= lx
+        if dx > hx:
+            dx -= lx
+    elif dx < -hx:
+        dx += lx
+        if dx < -hx:
+            dx += lx
     lz = lengths[2]
-    dz -= lz * np.floor(dz / lz + 0.5)
+    if dz > 0.5 * lz:
+        dz -= lz
+    elif dz < -0.5 * lz:
+        dz += lz
     return dx, dy, dz
 
 
