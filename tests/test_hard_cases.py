@@ -46,9 +46,6 @@ def test_servo_that_hunts_runs_without_nan(tmp_path):
     assert int(rows[-1]["cycle"]) == 3900
 
 
-@pytest.mark.xfail(strict=True, reason="engine: no servo-hunting watch yet (the strain rate "
-                   "bangs between +-edmax and the stress stays at half its target with no "
-                   "message); see docs/reliability.md")
 def test_servo_that_hunts_is_reported(tmp_path):
     code, err, rows = run_hard(tmp_path, "servo_hunting")
     assert "GAIN" in err
@@ -104,9 +101,6 @@ def test_pair_overlapping_beyond_the_limit_stops_at_once(tmp_path):
     assert np.all(np.isfinite(s.sim.scene.spheres.position))
 
 
-@pytest.mark.xfail(strict=True, reason="engine: on non-finite forces the step has already "
-                   "moved the spheres to NaN; Simulation.cycle should keep the last good state "
-                   "(copy the arrays at each chunk start and restore them before raising)")
 def test_non_finite_stop_keeps_the_last_good_state(tmp_path):
     s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
     for line in (HARD / "overlap_half_radius.dat").read_text().splitlines():
@@ -118,10 +112,6 @@ def test_non_finite_stop_keeps_the_last_good_state(tmp_path):
     assert np.all(np.isfinite(s.sim.scene.spheres.position))
 
 
-@pytest.mark.xfail(strict=True, reason="engine: Simulation.cycle lets the cell width become "
-                   "infinite and then neighbors.box_layout casts inf to int64: segfault.  The "
-                   "session refuses such rates (> 5% per step); the engine should stop with "
-                   "InstabilityError when a cell width is not finite and positive")
 def test_engine_survives_an_exploding_cell():
     code = textwrap.dedent("""
         from trubal.engine.simulation import Simulation, EngineError

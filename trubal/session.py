@@ -255,8 +255,13 @@ class Session:
 
     def do_cycle(self, c):
         if "RING" in c.keywords:
-            raise SessionError("RING (ring-shear control of the principal stress angle) is not "
-                               "available yet")
+            raise SessionError(
+                "RING is refused: it held the angle of the major principal stress in TRUBAL's "
+                "ring-shear set-up, which the manual does not describe (which strain rate the "
+                "servo turns, about which axis the angle is measured, its sign); trubal's cell "
+                "has the rates ed11 ed22 ed33 ed12 only and will not guess a control law",
+                "for a shear test use GRID with ed12 and Cycle S22 v (constant normal stress), "
+                "or the walls: WALL Pos, WALL Nstress, WALL Xvel; see 'help Cycle'")
         sim = self.sim
         n = c.args["n"]
         targets = dict(c.keywords)
@@ -288,9 +293,13 @@ class Session:
             if sim.box_note and sim.box_note != note_before:
                 self.warn("note: " + sim.box_note)
         self.unsaved = True
+        for note in sim.notes:
+            self.warn(note)
         if rep.interrupted:
             self.warn(f"interrupted after {rep.steps} of {n} cycles (cycle {sim.scene.cycle}); "
                       "the state is consistent")
+        if sim.scene.materials.hertz_on:
+            self._hertz_warning()
         return rep
 
     MAX_STRAIN_PER_STEP = 0.05
@@ -318,6 +327,7 @@ class Session:
 
     def do_print(self, c):
         m = self.sim.measure()
+        self.window = getattr(self.sim, "window", None)
         for item, flags in c.items:
             fn = report.ITEMS[item]
             if item == "Contacts":
@@ -329,6 +339,203 @@ class Session:
             self.say(text, printed=True)
         if self.history:
             self.history.record(m, "print")
+
+    # ----- the rest of the TRUBAL 1.51 command set ------------------------------------------
+    def do_creat(self, c):
+        a = c.args
+        overlaps = self.sim.create(a["x"], a["y"], a["z"], a["isize"], a["isurf"])
+        n = self.sim.scene.spheres.count
+        if overlaps:
+            names = ", ".join(str(i + 1) for i in overlaps[:10])
+            more = " ..." if len(overlaps) > 10 else ""
+            self.warn(f"warning: sphere {n} overlaps sphere(s) {names}{more}; the pair will "
+                      f"spring apart at the first cycle")
+        self.unsaved = True
+
+    def do_fix(self, c):
+        a = c.args
+        flags = [a[k] for k in ("ix", "iy", "iz", "irx", "iry", "irz")]
+        word = a["iadd"]
+        if word.upper() == "ALL" or (len(word) >= 1 and "ALL".startswith(word.upper())
+                                     and word.isalpha()):
+            index = None
+        else:
+            try:
+                number = float(word)
+            except ValueError:
+                raise SessionError(f"Fix: '{word}' is neither a sphere number nor All",
+                                   "e.g. fix 1 1 1 0 0 0 all, or fix 1 0 0 0 0 0 17") from None
+            if number != int(number):
+                raise SessionError(f"Fix: the sphere number must be whole (got {word})")
+            index = int(number) - 1
+        self.sim.set_fixity(flags, index)
+        self.unsaved = True
+
+    def do_zero(self, c):
+        self.sim.zero_velocities()
+        self.unsaved = True
+
+    def do_reset(self, c):
+        self.sim.reset_rotations()
+        self.unsaved = True
+
+    def do_gravity(self, c):
+        a = c.args
+        self.sim.set_gravity(a["gx"], a["gy"], a["gz"])
+        if any(a[k] != 0.0 for k in ("gx", "gy", "gz")) and not self.sim.scene.walls.on:
+            self.warn("warning: gravity has no meaning in fully periodic space: nothing "
+                      "supports the assembly, so every sphere simply accelerates at g (and the "
+                      "stress does not feel the weight); use walls (WALL) or fixed spheres (Fix) "
+                      "to carry it")
+        self.unsaved = True
+
+    def do_hertz(self, c):
+        a = c.args
+        self.sim.set_hertz(a["gmod"], a["poiss"], a["isize"])
+        self.say(f"Hertz-Mindlin contacts for size type {a['isize']}: G {a['gmod']:g}, "
+                 f"nu {a['poiss']:g}; the time step still comes from the Normal and SHear "
+                 f"stiffnesses")
+        self._hertz_warning(force=True)
+        self.unsaved = True
+
+    def _hertz_warning(self, force=False):
+        check = self.sim.hertz_check()
+        if check is None:
+            if force:
+                self.warn("note: no contact carries force yet, so the Normal/SHear stiffnesses "
+                          "cannot be compared with the Hertz stiffness; trubal checks again "
+                          "after each Cycle")
+            return
+        kn_h, ks_h, kn_l, ks_l, fmean = check
+        bad = []
+        for name, h, lin in (("normal", kn_h, kn_l), ("shear", ks_h, ks_l)):
+            if lin <= 0.0 or not 0.5 <= h / lin <= 2.0:
+                bad.append(f"{name} {lin:.3g} (Hertz {h:.3g})")
+        key = tuple(bad)
+        if bad and (force or key != getattr(self, "_hertz_warned", None)):
+            worse = "too large: the run may go unstable" if kn_h > kn_l or ks_h > ks_l else \
+                "smaller than needed: the run is slower than it could be"
+            self.warn(f"warning: at the mean contact force {fmean:.3g} the largest Hertz "
+                      f"tangent stiffnesses differ from the linear ones that set the time step: "
+                      f"{'; '.join(bad)}. The time step is {worse}; give Normal and SHear "
+                      f"close to the Hertz values")
+        self._hertz_warned = key
+
+    def do_iset(self, c):
+        raise SessionError(
+            "Iset wrote an integer into TRUBAL's memory array IA(); trubal keeps its state in "
+            "named arrays and has no such array, so there is nothing to poke",
+            "to change a sphere's type or constraints use CReat, Fix or Zero; a setting, its own "
+            "command (Mode, GAIN, RAdius ...); see 'help Iset'")
+
+    def do_rset(self, c):
+        raise SessionError(
+            "Rset wrote a real number into TRUBAL's memory array IA(); trubal has no such array",
+            "use the command that owns the value: RAdius, Density, Normal, SHear, FRiction, "
+            "GRID, GAIN, GRAvity, Fix/Zero for velocities; see 'help Rset'")
+
+    def do_window(self, c):
+        a = c.args
+        w = tuple(a[k] for k in ("x1", "x2", "y1", "y2", "z1", "z2"))
+        if not (w[0] < w[1] and w[2] < w[3] and w[4] < w[5]):
+            raise SessionError("Window needs x1 < x2, y1 < y2 and z1 < z2",
+                               "e.g. window 0 10 0 10 0 10")
+        self.sim.window = w
+        self.window = w
+
+    def do_2_d(self, c):
+        self.sim.set_planar()
+        self.say("2-D mode: motion in the x-y plane; spheres lie on the mid-plane z = "
+                 f"{0.5 * self.sim.scene.cell.lengths[2]:g}")
+        self.unsaved = True
+
+    def do_probe(self, c):
+        kind = c.args["choice"]
+        sim = self.sim
+        if sim.scene.servo.mode == 1 or sim.scene.cell.strain_rate.any():
+            self.warn("note: the probe runs at zero strain rate apart from its own increment; "
+                      "GRID rates and servo targets do not act during it")
+        r = sim.probe(kind)
+        d = r["dstress"]
+        self.say(f"probe {kind}: strain increment {r['dstrain']:.4e} over "
+                 f"{sim.PROBE_CYCLES[1]} cycles (after {sim.PROBE_CYCLES[0]} at rest, followed by "
+                 f"{sim.PROBE_CYCLES[2]})\n"
+                 f"  modulus {r['modulus']:.6e}\n"
+                 f"  stress change  d11 {d[0, 0]:.4e}  d22 {d[1, 1]:.4e}  d33 {d[2, 2]:.4e}  "
+                 f"d12 {d[0, 1]:.4e}  d23 {d[1, 2]:.4e}  d31 {d[2, 0]:.4e}\n"
+                 f"  the state is restored (cycle {sim.scene.cycle})", printed=True)
+        return r
+
+    def do_wall(self, c):
+        sim = self.sim
+        word, v1, v2 = c.args["choice"], c.args["v1"], c.args["v2"]
+        two = word in ("Pos", "Xvel")
+        if two and v2 is None:
+            raise SessionError(f"WALL {word} needs two values",
+                               "WALL Pos ybot ytop  or  WALL Xvel xvbot xvtop")
+        if not two and v2 is not None:
+            raise SessionError(f"WALL {word} takes one value", f"e.g. WALL {word} {v1:g}")
+        if word != "Pos" and not sim.scene.walls.on:
+            raise SessionError("no walls exist yet", "give WALL Pos ybot ytop first (it captures "
+                               "the spheres the planes cut)")
+        if word == "Pos":
+            if not sim.planar:
+                self.warn("note: walls in 3-D are trubal's extension (TRUBAL 1.51 never tested "
+                          "them there); they work the same way: planes normal to y")
+            nb, nt, ni = sim.set_wall_positions(v1, v2)
+            self.say(f"walls at y = {v1:g} and {v2:g}: {nb} spheres in the bottom wall, {nt} in "
+                     f"the top wall, {ni} outside the walls made inactive")
+            if sim.scene.cell.strain_rate.any():
+                self.warn("note: the GRID strain rates still deform the whole cell; with walls "
+                          "give GRID 0 0 0 0 and let the walls load the sample")
+        elif word == "Gain":
+            sim.set_wall_gain(v1)
+        elif word == "Nstress":
+            sim.set_wall_stress(v1)
+            if v1 > 0.0:
+                self.warn("note: stresses are tension-positive: a positive Nstress pulls on the "
+                          "sample; a compressive wall stress is negative")
+        elif word == "Vel":
+            sim.set_wall_max_velocity(v1)
+        else:
+            sim.set_wall_x_velocity(v1, v2)
+        w = sim.scene.walls
+        if w.servo and (w.gain == 0.0 or w.max_velocity == 0.0) and word != "Pos":
+            self.warn("note: the wall servo needs WALL Gain and WALL Vel (non-zero) to move")
+        self.unsaved = True
+
+    def do_plot(self, c):
+        from . import trbplot
+        sim = self.sim
+        words = [item for item, _ in c.items]
+        if "SAve" in words:
+            self.plot_saved = trbplot.save_state(sim)
+            self.plot_saved_sim = sim
+        drawn = [w for w in words if w not in ("SAve", "PNG", "SVG")]
+        if not drawn:
+            if "SAve" in words:
+                self.say(f"plot state saved at cycle {sim.scene.cycle}")
+            return
+        saved = getattr(self, "plot_saved", None)
+        if getattr(self, "plot_saved_sim", None) is not sim:
+            saved = None
+        if ("Rdisp" in drawn or "ROtation" in drawn) and saved is None:
+            raise SessionError("Plot Rdisp and ROtation draw the change since Plot SAve, and no "
+                               "state has been saved", "give Plot SAve, Cycle n, then Plot Rdisp")
+        if ("Wall" in drawn or "WCap" in drawn) and not sim.scene.walls.on:
+            raise SessionError("there are no walls to plot", "give WALL Pos ybot ytop first")
+        self.plot_pages = getattr(self, "plot_pages", 0) + 1
+        extra = [w.lower() for w in ("PNG", "SVG") if w in words]
+        try:
+            files = trbplot.plot(sim, drawn, saved, self.options.workdir, self.plot_pages, extra)
+        except OSError as e:
+            raise SessionError(f"cannot write the plot: {e}", "check that the folder can be "
+                               "written") from None
+        if not sim.planar:
+            self.warn("note: 3-D assembly: the plot shows the slice through z = Lz/2 (disks are "
+                      "the sections of the spheres it cuts)")
+        self.say(f"plot page {self.plot_pages} ({' '.join(drawn)}) written to "
+                 + ", ".join(files))
 
     def do_help(self, c):
         from .help import help_text

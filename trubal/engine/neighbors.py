@@ -16,7 +16,10 @@ def box_layout(lengths, reach, n_spheres, requested):
     """Boxes per direction: as many as fit with a side of at least ``reach``, capped so the
     table stays near the number of spheres.  Returns (layout, note) where the note explains a
     departure from the Start request (nbox)."""
-    layout = np.maximum(1, np.floor(np.asarray(lengths) / reach)).astype(np.int64)
+    ratio = np.asarray(lengths, dtype=float) / reach
+    if not np.all(np.isfinite(ratio)):
+        raise ValueError("cell widths and reach must be finite")
+    layout = np.maximum(1, np.floor(ratio)).astype(np.int64)
     cap = max(27, 2 * n_spheres)
     while np.prod(layout) > cap:
         k = int(np.argmax(layout))

@@ -6,19 +6,23 @@ the scene as it was.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import neighbors
+from . import walls as wall_logic
 from .generate import place_spheres
 from .measure import contact_statistics, solid_volume
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Contacts, Scene)
 from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_LINEAR, N_STATS,
+                      STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
-                      STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP, STATUS_REBUILD, run_steps)
+                      STATUS_CELL, STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
+                      STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
@@ -49,6 +53,45 @@ def _type(name, value):
     return int(value)
 
 
+class _Watch:
+    """Signs of a run going wrong that no single step shows, looked at between chunks."""
+    GROWTH = 10.0      # kinetic energy growing this much per chunk ...
+    CHUNKS = 3         # ... this many chunks in a row, beyond the elastic energy, is a blow-up
+    SWINGS = 4         # servo rate slammed from +edmax to -edmax this often in a chunk: hunting
+
+    def __init__(self):
+        self.ke = None
+        self.growing = 0
+        self.warned = False
+
+    def look(self, sim, targets, swings):
+        s, c = sim.scene.spheres, sim.scene.contacts
+        ke = float(np.sum(s.mass[:, None] * s.velocity ** 2)
+                   + np.sum(s.inertia[:, None] * s.angular_velocity ** 2)) * 0.5
+        kn = sim.scene.materials.normal_stiffness
+        elastic = 0.0
+        if c.normal_force.size and kn.max() > 0:
+            elastic = 0.5 * float(np.sum(c.normal_force ** 2)) / float(kn.max())
+        if self.ke is not None and ke > self.GROWTH * self.ke and ke > elastic:
+            self.growing += 1
+        else:
+            self.growing = 0
+        self.ke = ke
+        if self.growing >= self.CHUNKS:
+            return ("the kinetic energy grew more than tenfold in each of the last "
+                    f"{self.CHUNKS} chunks, past the elastic energy, by cycle {{at}}: the run is "
+                    f"blowing up. Reduce FRAction (now {sim.scene.time_step_fraction:g}) or the "
+                    "stiffness")
+        servo = sim.scene.servo
+        if targets and not self.warned and swings >= self.SWINGS:
+            self.warned = True
+            sim.notes.append(
+                f"warning: the servo is hunting: its strain rate jumped between +edmax and "
+                f"-edmax ({servo.max_strain_rate:g}) {swings} times in the last chunk; reduce "
+                f"GAIN (now {servo.gain:g})")
+        return None
+
+
 class Simulation:
     def __init__(self, lengths, max_spheres: int, box_request: int = 0, seed: int = DEFAULT_SEED):
         lengths = [float(v) for v in lengths]
@@ -61,7 +104,9 @@ class Simulation:
         self.rng = np.random.Generator(np.random.PCG64(seed))
         self.planar = False
         self.box_note = ""
+        self.notes = []          # warnings of the last cycle, for the caller to show
         self._layout = None
+        self.window = None       # Window x1 x2 y1 y2 z1 z2 (PRint only)
 
     # ----- materials and settings -------------------------------------------------------
     def set_radius(self, radius, size_type):
@@ -147,6 +192,13 @@ class Simulation:
         if not 0.0 < hmin < hmax:
             raise EngineError(f"the film limits must satisfy 0 < hmin < hmax (got hmin {hmin:g}, "
                               f"hmax {hmax:g})")
+        if name == "database" and viscosity > 0.0:
+            from ..lubrication.database import DatabaseSpec
+            table_hmin = DatabaseSpec().hmin
+            if abs(hmin - table_hmin) > 1e-12:
+                raise EngineError(f"METHOD database: the table was computed with HMIN "
+                                  f"{table_hmin:g}, so HMIN {hmin:g} cannot be used with it "
+                                  f"(use METHOD direct or closed for another HMIN)")
         lub = self.scene.lubrication
         before = self._reach() if self.scene.spheres.count else None
         lub.viscosity, lub.method, lub.grid = float(viscosity), METHOD_NAMES[name], int(grid)
@@ -261,6 +313,244 @@ class Simulation:
         self.scene.contacts.valid = False
         return overlaps
 
+    # ----- the command set of issue 4: fixity, gravity, 2-D, Hertz, walls, probe ---------
+    def set_gravity(self, gx, gy, gz):
+        g = np.array([gx, gy, gz], dtype=float)
+        if not np.all(np.isfinite(g)):
+            raise EngineError("gravity components must be finite numbers")
+        if self.planar and g[2] != 0.0:
+            raise EngineError("in 2-D mode the spheres cannot move in z: give gz = 0")
+        self.scene.gravity = g
+
+    def set_fixity(self, flags, index=None):
+        """Fix: hold (1) or free (0) the x y z velocities and x y z angular velocities of
+        sphere ``index`` (0-based) or of every sphere (None).  Velocities are not changed."""
+        flags = [int(f) for f in flags]
+        if len(flags) != 6 or any(f not in (0, 1) for f in flags):
+            raise EngineError("the six Fix flags must each be 0 (free) or 1 (held)")
+        s = self.scene.spheres
+        if s.count == 0:
+            raise EngineError("there are no spheres to fix: GENerate or CReat some first")
+        if index is None:
+            s.fixity[:, :] = np.array(flags, np.uint8)
+        else:
+            if not 0 <= index < s.count:
+                raise EngineError(f"there is no sphere {index + 1}: spheres are numbered 1 to "
+                                  f"{s.count} (PRint Balls lists them)")
+            s.fixity[index, :] = np.array(flags, np.uint8)
+
+    def zero_velocities(self):
+        self.scene.spheres.velocity[:, :] = 0.0
+
+    def reset_rotations(self):
+        self.scene.spheres.rotation[:, :] = 0.0
+
+    def set_planar(self):
+        """2-D: motion in the x-y plane; spheres are generated on the mid-plane z = Lz/2.
+        Spheres that already exist must all share one z (else they could never interact as
+        in 2-D); they are moved to the mid-plane."""
+        s = self.scene.spheres
+        if s.count and np.ptp(s.position[:, 2]) > 1e-12 * self.scene.cell.lengths[2]:
+            raise EngineError("spheres at different z already exist; give 2-D before GENerate "
+                              "and CReat (2-D mode puts every sphere on the mid-plane)")
+        if self.scene.gravity[2] != 0.0:
+            raise EngineError("gravity has a z component; in 2-D mode give GRAvity gx gy 0 first")
+        self.planar = True
+        if s.count:
+            s.position[:, 2] = 0.5 * self.scene.cell.lengths[2]
+            s.velocity[:, 2] = 0.0
+            s.angular_velocity[:, :2] = 0.0
+        self.scene.contacts.valid = False
+        self._layout = None
+
+    def set_hertz(self, gmod, poiss, size_type):
+        _finite_positive("the shear modulus gmod", gmod)
+        if not (math.isfinite(poiss) and -1.0 < poiss < 0.5):
+            raise EngineError(f"Poisson's ratio must lie in (-1, 0.5) (got {poiss:g})")
+        t = _type("isize", size_type)
+        self.scene.materials.hertz_shear_modulus[t] = gmod
+        self.scene.materials.hertz_poisson[t] = poiss
+
+    def hertz_check(self, factor=2.0):
+        """Compare the linear stiffnesses (which set the time step) with the Hertz tangent
+        stiffnesses at the mean normal force of the contacts.  Returns (kn_hertz, ks_hertz,
+        kn_linear, ks_linear, mean force) or None when no contact carries force."""
+        from .contact_hertz import hertz_tangent_stiffness
+        sc = self.scene
+        s, c, mat = sc.spheres, sc.contacts, sc.materials
+        if not mat.hertz_on or not c.valid or c.normal_force.shape[0] != c.first.shape[0]:
+            return None
+        loaded = c.normal_force > 0.0
+        if not loaded.any():
+            return None
+        i, j = c.first[loaded], c.second[loaded]
+        t = s.size_type[i].copy()
+        t[mat.hertz_shear_modulus[t] <= 0.0] = s.size_type[j][mat.hertz_shear_modulus[t] <= 0.0]
+        ok = mat.hertz_shear_modulus[t] > 0.0
+        if not ok.any():
+            return None
+        rstar = s.radius[i] * s.radius[j] / (s.radius[i] + s.radius[j])
+        kn_h, ks_h = hertz_tangent_stiffness(mat.hertz_shear_modulus[t][ok],
+                                             mat.hertz_poisson[t][ok], rstar[ok],
+                                             c.normal_force[loaded][ok])
+        types = np.unique(s.surface_type)
+        kn_l = max(mat.normal_stiffness[a, b] for a in types for b in types)
+        ks_l = max(mat.shear_stiffness[a, b] for a in types for b in types)
+        return (float(np.max(kn_h)), float(np.max(ks_h)), float(kn_l), float(ks_l),
+                float(c.normal_force[loaded].mean()))
+
+    # walls (WALL Pos / Gain / Nstress / Vel / Xvel)
+    def _wall_members(self):
+        w = self.scene.walls
+        n = self.scene.spheres.count
+        if w.member.shape[0] < n:     # spheres made after the walls are free
+            w.member = np.concatenate([w.member, np.zeros(n - w.member.shape[0], np.int8)])
+
+    def set_wall_positions(self, ybot, ytop):
+        s = self.scene.spheres
+        ly = self.scene.cell.lengths[1]
+        if not (math.isfinite(ybot) and math.isfinite(ytop) and 0.0 <= ybot < ytop <= ly):
+            raise EngineError(f"the wall positions must satisfy 0 <= ybot < ytop <= {ly:g} "
+                              f"(got {ybot:g}, {ytop:g})")
+        if s.count == 0:
+            raise EngineError("there are no spheres for the walls to capture: the walls are made "
+                              "of the spheres the planes cut, so make a compacted sample first")
+        member = wall_logic.capture(s.position, s.radius, ybot, ytop)
+        nb, nt = int((member == 1).sum()), int((member == 2).sum())
+        if nb == 0 or nt == 0:
+            raise EngineError(f"the plane y = {ybot if nb == 0 else ytop:g} cuts no sphere, so that "
+                              f"wall would be empty; choose a plane through the sample")
+        w = self.scene.walls
+        w.on = True
+        w.member = member
+        w.position[:] = (ybot, ytop)
+        w.velocity[:] = 0.0
+        self.scene.contacts.valid = False
+        return nb, nt, int((member == -1).sum())
+
+    def _walls_needed(self):
+        if not self.scene.walls.on:
+            raise EngineError("no walls exist yet: give WALL Pos ybot ytop first")
+        return self.scene.walls
+
+    def set_wall_gain(self, g):
+        if not (math.isfinite(g) and g >= 0.0):
+            raise EngineError(f"the wall gain must be finite and not negative (got {g:g})")
+        self.scene.walls.gain = float(g)
+
+    def set_wall_stress(self, sig):
+        if not math.isfinite(sig):
+            raise EngineError("the wall normal stress must be a finite number")
+        self.scene.walls.normal_stress = float(sig)
+        self.scene.walls.servo = True
+
+    def set_wall_max_velocity(self, v):
+        if not (math.isfinite(v) and v >= 0.0):
+            raise EngineError(f"the wall velocity limit must be finite and not negative "
+                              f"(got {v:g})")
+        self.scene.walls.max_velocity = float(v)
+
+    def set_wall_x_velocity(self, vbot, vtop):
+        if not (math.isfinite(vbot) and math.isfinite(vtop)):
+            raise EngineError("the wall x velocities must be finite numbers")
+        self.scene.walls.x_velocity[:] = (vbot, vtop)
+
+    # PRObe
+    PROBE_STRAIN = 1.0e-4
+    PROBE_CYCLES = (500, 250, 500)
+    # kind -> (strain increments of ed11 ed22 ed33 ed12 per unit probe, stress measure, strain
+    # measure) with measures as (coefficients of s11 s22 s33 s12)
+    PROBES = {
+        "E11": ((-1, 0, 0, 0), (1, 0, 0, 0)),
+        "E22": ((0, -1, 0, 0), (0, 1, 0, 0)),
+        "E33": ((0, 0, -1, 0), (0, 0, 1, 0)),
+        "E12": ((0, 0, 0, 1), (0, 0, 0, 1)),
+        "E23": ((0, 0, 0, 1), (0, 0, 0, 1)),     # done as E12 in axes (y, z, x)
+        "E31": ((0, 0, 0, 1), (0, 0, 0, 1)),     # done as E12 in axes (z, x, y)
+        "E1M2": ((1, -1, 0, 0), (1, -1, 0, 0)),
+        "E1M3": ((1, 0, -1, 0), (1, 0, -1, 0)),
+        "E3M1": ((-1, 0, 1, 0), (-1, 0, 1, 0)),
+    }
+    _AXES = {"E23": (1, 2, 0), "E31": (2, 0, 1)}
+
+    def _permute(self, perm):
+        """Relabel the axes of the scene: new axis k is old axis perm[k]."""
+        sc = self.scene
+        s = sc.spheres
+        p = list(perm)
+        for f in ("position", "velocity", "angular_velocity", "rotation", "force", "moment"):
+            setattr(s, f, np.ascontiguousarray(getattr(s, f)[:, p]))
+        s.fixity = np.ascontiguousarray(s.fixity[:, p + [3 + k for k in p]])
+        sc.contacts.shear_force = np.ascontiguousarray(sc.contacts.shear_force[:, p])
+        sc.contacts.drift = np.ascontiguousarray(sc.contacts.drift[:, p])
+        sc.cell.lengths = sc.cell.lengths[p].copy()
+        sc.cell.reference_lengths = sc.cell.reference_lengths[p].copy()
+        sc.gravity = sc.gravity[p].copy()
+        sc.stress = np.ascontiguousarray(sc.stress[np.ix_(p, p)])
+        self._layout = None
+        sc.contacts.valid = False
+
+    def probe(self, kind, strain=None):
+        """PRObe: 500 cycles at zero strain rate (baseline), 250 cycles of a strain increment,
+        500 at zero strain rate; the modulus is the change in the stress measure between the
+        ends of the two rest periods over the strain measure.  The state is restored exactly
+        afterwards.  Returns a dict with modulus, dstress (3x3), dstrain, baseline stress."""
+        if kind not in self.PROBES:
+            raise EngineError(f"unknown probe {kind}")
+        strain = self.PROBE_STRAIN if strain is None else float(strain)
+        sc = self.scene
+        if kind in self._AXES:
+            if sc.cell.shear_step != 0.0:
+                raise EngineError(f"PRObe {kind} needs a cell without a shear step (the probe "
+                                  f"relabels the axes, and the step belongs to x across y)")
+            if self.planar:
+                raise EngineError(f"PRObe {kind} shears in z, which 2-D mode forbids")
+        if sc.walls.on and kind not in ("E11", "E33"):
+            raise EngineError("with walls, only PRObe E11 and E33 (the periodic directions "
+                              "without a wall shear) make sense")
+        self.check_cycle({})
+        import copy as _copy
+        saved = (_copy.deepcopy(sc), self.rng.bit_generator.state, self._layout, self.box_note,
+                 list(self.notes))
+        try:
+            if kind in self._AXES:
+                self._permute(self._AXES[kind])
+            sc = self.scene
+            rates, measure = self.PROBES[kind]
+            n0, n1, n2 = self.PROBE_CYCLES
+            sc.cell.strain_rate[:] = 0.0
+            self.cycle(n0)
+            before = sc.stress.copy()
+            lengths0, step0 = sc.cell.lengths.copy(), sc.cell.shear_step
+            dt = self.time_step()
+            sc.cell.strain_rate[:] = np.array(rates, float) * strain / (n1 * dt)
+            self.cycle(n1)
+            sc.cell.strain_rate[:] = 0.0
+            self.cycle(n2)
+            after = sc.stress.copy()
+            de = sc.cell.lengths / lengths0 - 1.0
+            # the shear step grows by 2 ed12 Ly per unit time: e12 = step / (2 Ly)
+            dstep = sc.cell.shear_step - step0
+            dstep -= sc.cell.lengths[0] * np.round(dstep / sc.cell.lengths[0])
+            e12 = dstep / (2.0 * sc.cell.lengths[1])
+            dsig = after - before
+            if kind in self._AXES:
+                inv = np.argsort(self._AXES[kind])
+                dsig = dsig[np.ix_(inv, inv)]
+                before = before[np.ix_(inv, inv)]
+                de = de[inv]
+            c = np.array(measure, float)
+            num = c[0] * dsig[0, 0] + c[1] * dsig[1, 1] + c[2] * dsig[2, 2]
+            den = c[0] * de[0] + c[1] * de[1] + c[2] * de[2]
+            if c[3]:
+                a, b = {"E12": (0, 1), "E23": (1, 2), "E31": (2, 0)}[kind]
+                num, den = dsig[a, b], e12
+            return {"kind": kind, "modulus": num / den if den else math.nan, "dstress": dsig,
+                    "dstrain": den, "stress": before, "cycles": sum(self.PROBE_CYCLES)}
+        finally:
+            (self.scene, state, self._layout, self.box_note, self.notes) = saved
+            self.rng.bit_generator.state = state
+
     # ----- time step ----------------------------------------------------------------------
     def critical_time_step(self):
         """2 sqrt(m_min / (kn + ks)_max): one sphere on one set of normal and shear springs,
@@ -301,16 +591,25 @@ class Simulation:
         cell = self.scene.cell
         c = self.scene.contacts
         skin, margin, reach = self._reach()
-        if cell.lengths.min() <= 2.0 * reach:
-            raise EngineError(f"the cell (smallest width {cell.lengths.min():.4g}) has shrunk below "
+        # in 2-D mode every z is the same, so the z width needs no room for images
+        widths = cell.lengths[:2] if self.planar else cell.lengths
+        if widths.min() <= 2.0 * reach:
+            raise EngineError(f"the cell (smallest width {widths.min():.4g}) has shrunk below "
                               f"twice the interaction reach ({reach:.4g}); the periodic images "
                               f"would touch themselves")
         layout, note = neighbors.box_layout(cell.lengths, reach, s.count, self.scene.box_request)
+        if self.planar:
+            layout = layout.copy()
+            layout[2] = 1     # one box in z (the manual's advice for 2-D mode)
         if self._layout is None or not np.array_equal(layout, self._layout):
             self.box_note = note
             self._layout = layout
         start, first, second = neighbors.build_neighbor_list(
             s.position, s.radius, cell.lengths, cell.shear_step, layout, margin)
+        w = self.scene.walls
+        if w.on:
+            self._wall_members()
+            start, first, second = wall_logic.drop_pairs(start, first, second, w.member)
         shear, normal, sliding = neighbors.inherit_history(
             c.start, c.second, c.shear_force, c.normal_force, c.sliding, start, second)
         c.start, c.first, c.second = start, first, second
@@ -321,6 +620,35 @@ class Simulation:
         c.valid = True
 
     # ----- cycling ------------------------------------------------------------------------
+    def _checkpoint(self):
+        """A copy of everything a step changes, to go back to when a run goes unstable."""
+        sc = self.scene
+        return (copy.deepcopy(sc.spheres), copy.deepcopy(sc.contacts), sc.cell.lengths.copy(),
+                sc.cell.strain_rate.copy(), sc.cell.shear_step, sc.time, sc.cycle,
+                sc.stress.copy())
+
+    def _restore(self, cp):
+        sc = self.scene
+        (sc.spheres, sc.contacts, lengths, rates, sc.cell.shear_step, sc.time, sc.cycle,
+         stress) = cp
+        sc.cell.lengths[:] = lengths
+        sc.cell.strain_rate[:] = rates
+        sc.stress[:] = stress
+
+    def _check_rates(self, targets):
+        """A strain rate that changes the cell by more than 5% in one step is no loading."""
+        dt = self.time_step()
+        sc = self.scene
+        rates = np.abs(sc.cell.strain_rate).copy()
+        rates[3] *= 2.0
+        if targets:
+            rates[:3] = np.maximum(rates[:3], sc.servo.max_strain_rate)
+        worst = float(rates.max()) * dt
+        if not math.isfinite(worst) or worst > 0.05:
+            raise EngineError(f"the strain rates would change the cell by {worst:.3g} of its size "
+                              f"in one step (time step {dt:.4g}); keep |rate| x dt below 0.05 "
+                              f"(GRID, or edmax of GAIN under servo)")
+
     def check_cycle(self, targets: dict):
         s = self.scene.spheres
         if s.count == 0:
@@ -334,6 +662,7 @@ class Simulation:
         why = check_targets(targets, self.scene.servo.mode)
         if why:
             raise EngineError(why)
+        self._check_rates(targets)
 
     def cycle(self, n, targets=None, chunk_callback=None, interrupt=None, chunk=None):
         """Run n steps.  ``chunk_callback(sim)`` runs after every chunk (of ``chunk`` steps);
@@ -359,24 +688,37 @@ class Simulation:
         gravity = sc.gravity if np.any(sc.gravity != 0.0) else None
         lubrication = ((float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
                         lub_work) if lub.viscosity > 0.0 else None)
-        has_fixity = bool(np.any(s.fixity))
         mat = sc.materials
+        hertz = ((s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if mat.hertz_on
+                 else None)
+        w = sc.walls
+        if w.on:
+            self._wall_members()
+            fixity = wall_logic.held_components(s.fixity, w.member)
+            w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
+            walls = (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params)
+        else:
+            fixity, walls = s.fixity, None
+        has_fixity = bool(np.any(fixity))
         done = 0
         chunk = chunk or n or 1
         report = CycleReport(0)
+        self.notes = []
+        watch = _Watch()
         try:
             while done < n:
                 goal = min(n, done + chunk)
+                checkpoint = self._checkpoint()
                 while done < goal:
                     steps, status = run_steps(
                         goal - done, dt, s.position, s.velocity, s.angular_velocity, s.rotation,
-                        s.radius, s.mass, s.inertia, s.surface_type, s.fixity, s.force, s.moment,
+                        s.radius, s.mass, s.inertia, s.surface_type, fixity, s.force, s.moment,
                         c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
                         mat.normal_stiffness, mat.shear_stiffness, mat.friction, LAW_LINEAR,
                         cell.lengths, scalars, cell.strain_rate,
                         values, active, sc.servo.gain, sc.servo.max_strain_rate, sc.servo.mode,
                         alpha, beta, gravity, has_fixity, self.planar,
-                        skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication)
+                        skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication, hertz, walls)
                     done += steps
                     sc.cycle += steps
                     cell.shear_step, sc.time = scalars[CELL_SHEAR_STEP], scalars[CELL_TIME]
@@ -384,20 +726,38 @@ class Simulation:
                     if status == STATUS_REBUILD:
                         self.rebuild_contacts()
                         scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
-                    elif status == STATUS_NONFINITE:
+                        continue
+                    if status == STATUS_DONE:
+                        continue
+                    # unstable: go back to the last good state (the chunk's start)
+                    at = sc.cycle
+                    self._restore(checkpoint)
+                    s, c = sc.spheres, sc.contacts
+                    kept = f"; the state is kept as it was at cycle {sc.cycle}"
+                    if status == STATUS_NONFINITE:
                         raise InstabilityError(
-                            f"the forces became non-finite at cycle {sc.cycle}: the run is "
+                            f"the forces became non-finite at cycle {at}: the run is "
                             f"numerically unstable. Reduce FRAction (now "
                             f"{sc.time_step_fraction:g}), the stiffness ratio between surface "
-                            f"types, or the servo GAIN")
-                    elif status == STATUS_OVERLAP:
+                            f"types, the damping, or the servo GAIN" + kept)
+                    if status == STATUS_OVERLAP:
                         raise InstabilityError(
                             f"an overlap reached {stats[2]:.2f} of the smaller radius at cycle "
-                            f"{sc.cycle} (limit {OVERLAP_LIMIT}): contacts this deep mean the "
+                            f"{at} (limit {OVERLAP_LIMIT}): contacts this deep mean the "
                             f"springs are too soft for the load, the time step too large "
                             f"(FRAction {sc.time_step_fraction:g}) or the servo too aggressive "
-                            f"(GAIN, edmax)")
+                            f"(GAIN, edmax)" + kept)
+                    raise InstabilityError(
+                        f"a cell width stopped being finite and positive at cycle {at}: the "
+                        f"strain rates (GRID, or the servo's edmax) are far too large" + kept)
                 report.steps = done
+                why = watch.look(self, targets, int(stats[STAT_SERVO_SWINGS]))
+                stats[STAT_SERVO_SWINGS] = 0
+                if why:
+                    at = sc.cycle
+                    self._restore(checkpoint)
+                    raise InstabilityError(why.format(at=at) + f"; the state is kept as it "
+                                           f"was at cycle {sc.cycle}")
                 if chunk_callback is not None:
                     chunk_callback(self)
                 if interrupt is not None and done < n and interrupt():
@@ -455,7 +815,8 @@ class Simulation:
     # ----- snapshots ----------------------------------------------------------------------
     def save(self, path, extra_meta=None):
         from . import snapshot
-        meta = {"rng": self.rng.bit_generator.state, "planar": self.planar}
+        meta = {"rng": self.rng.bit_generator.state, "planar": self.planar,
+                "window": None if self.window is None else [float(v) for v in self.window]}
         meta.update(extra_meta or {})
         snapshot.save(path, self.scene, {"meta": meta})
 
@@ -472,6 +833,9 @@ class Simulation:
         except (KeyError, TypeError, ValueError):
             raise snapshot.SnapshotError(f"{path}: its random-number state is damaged") from None
         sim.planar = bool(extra["meta"].get("planar", False))
+        win = extra["meta"].get("window")
+        sim.window = None if win is None else tuple(float(v) for v in win)
         sim.box_note = ""
+        sim.notes = []
         sim._layout = None
         return sim, extra["meta"]

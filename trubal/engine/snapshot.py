@@ -21,7 +21,7 @@ import zipfile
 
 import numpy as np
 
-from .state import Cell, Contacts, Damping, Lubrication, Materials, Scene, Servo, Spheres
+from .state import Cell, Contacts, Damping, Lubrication, Materials, Scene, Servo, Spheres, Walls
 
 FORMAT = "trubal-snapshot"
 VERSION = 1
@@ -29,6 +29,10 @@ VERSION = 1
 _SPHERE_FIELDS = ("position", "velocity", "angular_velocity", "rotation", "radius", "mass",
                   "inertia", "size_type", "surface_type", "fixity", "force", "moment")
 _MATERIAL_FIELDS = ("radius", "density", "normal_stiffness", "shear_stiffness", "friction")
+# written since HERTZ and WALL exist; a file without them loads with both off
+_OPTIONAL_MATERIAL_FIELDS = ("hertz_shear_modulus", "hertz_poisson")
+_WALL_ARRAYS = ("member", "position", "velocity", "x_velocity", "stress")
+_WALL_SCALARS = ("on", "gain", "normal_stress", "max_velocity", "servo")
 _CONTACT_FIELDS = ("start", "first", "second", "shear_force", "normal_force", "sliding", "drift")
 
 
@@ -53,6 +57,10 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
         arrays["spheres." + f] = getattr(scene.spheres, f)
     for f in _MATERIAL_FIELDS:
         arrays["materials." + f] = getattr(scene.materials, f)
+    for f in _OPTIONAL_MATERIAL_FIELDS:
+        arrays["materials." + f] = getattr(scene.materials, f)
+    for f in _WALL_ARRAYS:
+        arrays["walls." + f] = getattr(scene.walls, f)
     for f in _CONTACT_FIELDS:
         arrays["contacts." + f] = getattr(scene.contacts, f)
     arrays["cell.lengths"] = scene.cell.lengths
@@ -69,6 +77,7 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
         "time_step_fraction": scene.time_step_fraction,
         "damping": vars(scene.damping), "servo": vars(scene.servo),
         "lubrication": vars(scene.lubrication),
+        "walls": {f: getattr(scene.walls, f) for f in _WALL_SCALARS},
         "contacts": {"strain_since_build": scene.contacts.strain_since_build,
                      "skin": scene.contacts.skin, "valid": scene.contacts.valid},
         "extra": extra.get("meta", {}),
@@ -145,6 +154,12 @@ def load(path: str):
 def _scene_from(a: dict, meta: dict) -> Scene:
     spheres = Spheres(**{f: a["spheres." + f].copy() for f in _SPHERE_FIELDS})
     materials = Materials(**{f: a["materials." + f].copy() for f in _MATERIAL_FIELDS})
+    for f in _OPTIONAL_MATERIAL_FIELDS:
+        if "materials." + f in a:
+            setattr(materials, f, a["materials." + f].copy())
+    walls = Walls(**{f: a["walls." + f].copy() for f in _WALL_ARRAYS if "walls." + f in a},
+                  **{f: meta.get("walls", {})[f] for f in _WALL_SCALARS
+                     if f in meta.get("walls", {})})
     cmeta = meta["contacts"]
     contacts = Contacts(**{f: a["contacts." + f].copy() for f in _CONTACT_FIELDS},
                         strain_since_build=float(cmeta["strain_since_build"]),
@@ -159,7 +174,7 @@ def _scene_from(a: dict, meta: dict) -> Scene:
                  box_request=int(meta["box_request"]), spheres=spheres, materials=materials,
                  contacts=contacts, damping=Damping(**meta["damping"]),
                  servo=Servo(**meta["servo"]),
-                 lubrication=Lubrication(**meta.get("lubrication", {})),
+                 lubrication=Lubrication(**meta.get("lubrication", {})), walls=walls,
                  time_step_fraction=float(meta["time_step_fraction"]),
                  gravity=a["gravity"].copy(), time=float(meta["time"]), cycle=int(meta["cycle"]),
                  stress=a["stress"].copy())

@@ -69,6 +69,13 @@ class Materials:
     normal_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
     shear_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
     friction: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
+    # HERTZ gmod poiss isize: solid shear modulus and Poisson's ratio per size type (0 = unset)
+    hertz_shear_modulus: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
+    hertz_poisson: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
+
+    @property
+    def hertz_on(self) -> bool:
+        return bool(np.any(self.hertz_shear_modulus > 0.0))
 
 
 @dataclass
@@ -154,6 +161,25 @@ class Lubrication:
 
 
 @dataclass
+class Walls:
+    """WALL: two rough walls normal to y made of the spheres the planes y = ybot, y = ytop cut.
+
+    ``member`` per sphere: 0 free, 1 bottom wall, 2 top wall, -1 inactive (outside the walls).
+    Index 0 of the pairs is the bottom wall, 1 the top.  ``velocity`` are the servo's y
+    velocities, ``stress`` the last measured normal stresses (tension positive)."""
+    on: bool = False
+    member: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
+    position: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    x_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    stress: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    gain: float = 0.0
+    normal_stress: float = 0.0
+    max_velocity: float = 0.0
+    servo: bool = False        # True once Nstress is given
+
+
+@dataclass
 class Contacts:
     """Verlet neighbour list in CSR form with the history each pair carries.
 
@@ -189,6 +215,7 @@ class Scene:
     damping: Damping = field(default_factory=Damping)
     servo: Servo = field(default_factory=Servo)
     lubrication: Lubrication = field(default_factory=Lubrication)
+    walls: Walls = field(default_factory=Walls)
     time_step_fraction: float = 0.05
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     time: float = 0.0

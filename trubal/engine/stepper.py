@@ -14,12 +14,14 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
+from .contact_hertz import hertz_contact_pass
 from .contact_linear import linear_contact_pass
 from .gravity import add_gravity
 from .lubrication_pass import lubrication_pass
 from .motion import advance
 from .periodic import wrap_positions
 from .servo import servo_update
+from .walls import wall_update
 
 LAW_LINEAR = 0
 
@@ -27,6 +29,7 @@ STATUS_DONE = 0
 STATUS_REBUILD = 1
 STATUS_NONFINITE = 2
 STATUS_OVERLAP = 3
+STATUS_CELL = 4      # a cell width stopped being finite and positive
 
 # indices into the `cell_scalars` array
 CELL_SHEAR_STEP, CELL_TIME, CELL_STRAIN_SINCE_BUILD = 0, 1, 2
@@ -34,7 +37,9 @@ CELL_SHEAR_STEP, CELL_TIME, CELL_STRAIN_SINCE_BUILD = 0, 1, 2
 STAT_CONTACTS, STAT_SLIDING, STAT_WORST_OVERLAP = 0, 1, 2
 # lubrication: pairs with a fluid force in the last step, then counts summed over the steps run
 STAT_LUB_PAIRS, STAT_LUB_CAP, STAT_LUB_OUT, STAT_LUB_IMPLICIT = 3, 4, 5, 6
-N_STATS = 7
+# steps in which a servo-driven rate jumped from one limit (+-edmax) to the other: hunting
+STAT_SERVO_SWINGS = 7
+N_STATS = 8
 
 
 @nb.njit(cache=True)
@@ -45,9 +50,13 @@ def run_steps(max_steps, dt,
               lengths, cell_scalars, strain_rate,
               servo_values, servo_active, servo_gain, servo_max_rate, servo_mode,
               alpha, beta, gravity, has_fixity, planar,
-              skin, pair_reach, overlap_limit, stress, stats, lubrication):
+              skin, pair_reach, overlap_limit, stress, stats, lubrication, hertz=None,
+              walls=None):
     """``gravity``: None or the acceleration (3,); ``lubrication``: None or the tuple
-    (viscosity, method, grid, params, work) of lubrication_pass."""
+    (viscosity, method, grid, params, work) of lubrication_pass; ``hertz``: None for the
+    linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
+    contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
+    params) of walls.wall_update."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -70,11 +79,19 @@ def run_steps(max_steps, dt,
         moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
         shear_step = cell_scalars[CELL_SHEAR_STEP]
-        n_c, n_s, worst = linear_contact_pass(
-            pos, vel, angvel, radius, surface_type, first, second,
-            shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-            mass, count_prev, count_next,
-            lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
+        if hertz is None:
+            n_c, n_s, worst = linear_contact_pass(
+                pos, vel, angvel, radius, surface_type, first, second,
+                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
+        else:
+            h_size, h_gmod, h_poiss = hertz
+            n_c, n_s, worst = hertz_contact_pass(
+                pos, vel, angvel, radius, h_size, surface_type, first, second,
+                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, h_gmod,
+                h_poiss, beta, mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
         if beta > 0.0:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
@@ -104,8 +121,16 @@ def run_steps(max_steps, dt,
             status = STATUS_OVERLAP
             break
         if any_servo:
+            before = strain_rate[0] + strain_rate[1] + strain_rate[2]
             servo_update(stress, strain_rate, servo_values, servo_active, servo_gain,
                          servo_max_rate, servo_mode)
+            after = strain_rate[0] + strain_rate[1] + strain_rate[2]
+            if servo_max_rate > 0.0 and abs(before - after) > 1.9 * servo_max_rate:
+                stats[STAT_SERVO_SWINGS] += 1
+        if walls is not None:
+            w_member, w_pos, w_vel, w_xvel, w_stress, w_params = walls
+            wall_update(force, vel, angvel, w_member, w_pos, w_vel, w_xvel, w_stress, w_params,
+                        lengths[0] * lengths[2], dt)
         max_drift2 = advance(pos, vel, angvel, rotation, mass, inertia, force, moment,
                              fixity, has_fixity, alpha, dt, lengths, strain_rate, drift, planar)
         # the cell deforms with the same rates the spheres just followed
@@ -114,6 +139,10 @@ def run_steps(max_steps, dt,
         lengths[0] *= 1.0 + strain_rate[0] * dt
         lengths[1] *= 1.0 + strain_rate[1] * dt
         lengths[2] *= 1.0 + strain_rate[2] * dt
+        if not (lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0
+                and np.isfinite(lengths[0] + lengths[1] + lengths[2])):
+            status = STATUS_CELL
+            break
         shear_step -= lengths[0] * np.floor(shear_step / lengths[0])
         cell_scalars[CELL_SHEAR_STEP] = shear_step
         wrap_positions(pos, lengths, shear_step)

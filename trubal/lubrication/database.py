@@ -1,9 +1,16 @@
 """The thesis's database method: a 4-D table of the direct solver.
 
-Axes (thesis section 4.5.2, defaults): gap h0 from +0.25 to -1.0 (11 nodes),
+Axes of the thesis (section 4.5.2, ``THESIS_SPEC``): gap h0 from +0.25 to -1.0 (11 nodes),
 dh0/dt = w from -0.05 to +0.03 (16 nodes), rotation rates theta_x and
 theta_y of sphere 2 (sphere 1 at rest) from 0 to 0.02 (11 nodes each):
 21296 entries for two spheres of radius 10 and unit viscosity.
+
+The default table (``DatabaseSpec()``) keeps the thesis's node spacing in h0 (0.125) but runs
+from -1.0 to +1.0 (17 nodes, 32912 entries), so that it covers the whole active range up to the
+default HMAX = 1.0: with the thesis's table about 10 % of the look-ups of the 300-sphere triaxial
+fell above h0 = 0.25 and were clamped there.  Beyond the table the look-up is exact for
+velocities (homogeneity, see dbkernel.fit_velocities) and falls back to the closed-form squeeze
+for gaps.
 
 The table is computed with the conservative direct solver in a numba
 ``prange`` kernel, stored as a versioned ``.npz`` (no pickle) under
@@ -28,8 +35,8 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True)
 class DatabaseSpec:
-    h_range: tuple = (-1.0, 0.25)
-    nh: int = 11
+    h_range: tuple = (-1.0, 1.0)
+    nh: int = 17
     w_range: tuple = (-0.05, 0.03)
     nw: int = 16
     tx_range: tuple = (0.0, 0.02)
@@ -53,6 +60,10 @@ class DatabaseSpec:
     @property
     def size(self):
         return self.nh * self.nw * self.ntx * self.nty
+
+
+#: the thesis's own table (h0 from -1.0 to 0.25 in 11 nodes)
+THESIS_SPEC = DatabaseSpec(h_range=(-1.0, 0.25), nh=11)
 
 
 @njit(cache=True, parallel=True)

@@ -18,7 +18,7 @@ import math
 
 from numba import njit
 
-from .closed_form import squeeze_coefficient
+from .closed_form import squeeze_coefficient, squeeze_force
 from .constants import (P_DB_SCALING, P_HMAX, P_HMIN, ST_BAD_INPUT,
                         ST_INACTIVE, ST_OK, ST_OUT_OF_TABLE)
 
@@ -80,6 +80,26 @@ def table_interp(t, h, w, tx, ty):
 
 
 @njit(cache=True)
+def fit_velocities(t, w, tx, ty):
+    """Return lambda >= 1 such that (w, tx, ty)/lambda lies inside the table's velocity ranges.
+
+    The cavitating Reynolds force is positively homogeneous of degree one in the velocities
+    (the source term is linear in them and the constraint p >= 0 is a cone), so
+    F(h, w, tx, ty) = lambda F(h, w/lambda, tx/lambda, ty/lambda) exactly: a state faster than
+    the table is looked up scaled into it (needs w_lo < 0 < w_hi and rotation ranges from 0)."""
+    lam = 1.0
+    if w < t[7] and t[7] < 0.0:
+        lam = max(lam, w / t[7])
+    elif w > t[8] and t[8] > 0.0:
+        lam = max(lam, w / t[8])
+    if tx > t[10] and t[10] > 0.0:
+        lam = max(lam, tx / t[10])
+    if ty > t[12] and t[12] > 0.0:
+        lam = max(lam, ty / t[12])
+    return lam
+
+
+@njit(cache=True)
 def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
     """Normal force from the packed table t; returns (fz, status).
 
@@ -91,6 +111,11 @@ def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
         entrainment velocity of the consistent kinematics.
       1 thesis: look up (h0, w, |theta_2 - theta_1|) and multiply by the
         eq. 4.28 factor 2.60041 (R1+R2)/20 - 1.60041.
+
+    Beyond the table: velocities (w, rotation rates) beyond its ranges are scaled into
+    it exactly (:func:`fit_velocities`, not counted); a gap outside its h0 range gets the
+    closed-form squeeze force instead (exact for pure approach; the sliding and rolling lift
+    is left out) and the status bit ST_OUT_OF_TABLE.
     """
     if t.shape[0] < DB_HEADER or t[0] != DB_VERSION:
         return 0.0, ST_BAD_INPUT
@@ -100,8 +125,10 @@ def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
     hmin = params[P_HMIN]
     if int(params[P_DB_SCALING]) == 1:
         factor = 2.60041 * (r1 + r2) / 20.0 - 1.60041
-        f, cl = table_interp(t, h0, w, abs(wx2 - wx1), abs(wy2 - wy1))
-        fz = eta / t[14] * factor * f
+        hq = h0
+        tx = abs(wx2 - wx1)
+        ty = abs(wy2 - wy1)
+        c_ratio = factor
     else:
         rstar = r1 * r2 / (r1 + r2)
         s = rstar / (0.5 * rref)
@@ -113,10 +140,17 @@ def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
         tx = abs(uys) / rref
         ty = abs(uxs) / rref
         hq = h0 / s
+        c_ratio = 0.0
+    if hq < t[5] or hq > t[6]:
+        fz = squeeze_force(r1, r2, h0, w, eta, hmin, params[P_HMAX], True)
+        return fz, ST_OUT_OF_TABLE
+    if c_ratio == 0.0:
         c_act = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
         c_ref = squeeze_coefficient(rref, rref, hq, 1.0, hmin)
-        f, cl = table_interp(t, hq, w, tx, ty)
-        fz = eta / t[14] * (c_act / c_ref) * f
+        c_ratio = c_act / c_ref
+    lam = fit_velocities(t, w, tx, ty)
+    f, cl = table_interp(t, hq, w / lam, tx / lam, ty / lam)
+    fz = eta / t[14] * c_ratio * lam * f
     st = ST_OK
     if cl:
         st |= ST_OUT_OF_TABLE
