@@ -4,7 +4,9 @@ decks       the thesis's compaction deck plus triaxial-long.dat: wall time, cycl
             particle-steps per second (kernels compiled and cached by a warm-up run first).
 throughput  dense periodic assemblies like the thesis's (radii 10 and 15 in number ratio 2:1,
             kn = ks = 2e8, friction 0.3, servo at 1e5) at several N: cycles/s, particle-steps/s,
-            ns per particle-step, bytes per sphere, contacts per sphere.
+            ns per particle-step, bytes per sphere, contacts per sphere (each compacted afresh).
+perf        bench/performance.py: throughput against N (with tiled large scenes and the fitted
+            exponent), the cost of each effect alone, per-Cycle overhead, start-up time.
 Results are printed and saved as CSV in bench/results/.
 """
 from __future__ import annotations
@@ -121,13 +123,17 @@ def _save(name, rows):
 
 def main():
     ap = argparse.ArgumentParser(prog="python -m bench")
-    ap.add_argument("what", nargs="?", default="all", choices=["decks", "throughput", "all"])
+    ap.add_argument("what", nargs="?", default="all",
+                    choices=["decks", "throughput", "perf", "all"])
     ap.add_argument("--large", action="store_true", help="add N = 30000 to the throughput run")
     a = ap.parse_args()
     if a.what in ("decks", "all"):
         bench_decks()
-    if a.what in ("throughput", "all"):
+    if a.what == "throughput":
         bench_throughput([300, 3000] + ([30000] if a.large else []))
+    if a.what in ("perf", "all"):
+        from .performance import main as perf
+        perf(a.large)
 
 
 if __name__ == "__main__":

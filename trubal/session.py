@@ -268,7 +268,6 @@ class Session:
         if targets and (sim.scene.servo.gain == 0.0 or sim.scene.servo.max_strain_rate == 0.0):
             self.warn("warning: the servo gain or its strain-rate limit edmax is zero, so the "
                       "servo does nothing; give GAIN g edmax first")
-        self._check_strain_per_step(targets)
         every = max(1, self.options.history_every)
         total = n
         start_cycle = sim.scene.cycle
@@ -302,28 +301,6 @@ class Session:
             self._hertz_warning()
         return rep
 
-    MAX_STRAIN_PER_STEP = 0.05
-
-    def _check_strain_per_step(self, targets):
-        """Refuse strain rates that would change the cell by more than 5% in one step (a cell
-        that reaches zero, negative or infinite width cannot be recovered)."""
-        sim = self.sim
-        try:
-            dt = sim.time_step()
-        except (ValueError, ZeroDivisionError, OverflowError):
-            return
-        if not (math.isfinite(dt) and dt > 0.0):
-            return   # no spheres or no stiffness yet: the engine says what is missing
-        rates = [abs(float(v)) for v in sim.scene.cell.strain_rate]
-        if targets:
-            rates.append(abs(sim.scene.servo.max_strain_rate))
-        worst = max(rates) * dt
-        if not worst < self.MAX_STRAIN_PER_STEP:
-            raise SessionError(
-                f"the strain rates (GRID, or the servo limit edmax) would change the cell by "
-                f"{worst:.3g} of its width in one step of {dt:.3g}; at most "
-                f"{self.MAX_STRAIN_PER_STEP:g} is allowed",
-                "give smaller GRID rates or edmax, or a smaller FRAction")
 
     def do_print(self, c):
         m = self.sim.measure()

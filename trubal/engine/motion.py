@@ -14,12 +14,14 @@ import numpy as np
 @nb.njit(cache=True, error_model="numpy")
 def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
             alpha, dt, lengths, strain_rate, drift, planar):
-    """Update velocities and positions; return the largest squared drift since the list build."""
+    """Update velocities and positions; return the largest squared drift since the list build
+    and the kinetic energy of the new (half-step) velocities relative to the strain field."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
     gdot = 2.0 * strain_rate[3]
     c1 = 1.0 - 0.5 * alpha * dt
     c2 = 1.0 / (1.0 + 0.5 * alpha * dt)
     worst = 0.0
+    kinetic = 0.0
     for i in range(pos.shape[0]):
         am = dt / mass[i]
         ai = dt / inertia[i]
@@ -49,4 +51,6 @@ def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, ha
         d2 = drift[i, 0] ** 2 + drift[i, 1] ** 2 + drift[i, 2] ** 2
         if d2 > worst:
             worst = d2
-    return worst
+        kinetic += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2) + inertia[i] * (
+            angvel[i, 0] ** 2 + angvel[i, 1] ** 2 + angvel[i, 2] ** 2)
+    return worst, 0.5 * kinetic

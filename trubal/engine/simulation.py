@@ -6,7 +6,6 @@ the scene as it was.
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -19,7 +18,7 @@ from .measure import contact_statistics, solid_volume
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Contacts, Scene)
 from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_LINEAR, N_STATS,
-                      STAT_SERVO_SWINGS,
+                      STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_CELL, STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
                       STATUS_REBUILD, run_steps)
@@ -59,20 +58,22 @@ class _Watch:
     CHUNKS = 3         # ... this many chunks in a row, beyond the elastic energy, is a blow-up
     SWINGS = 4         # servo rate slammed from +edmax to -edmax this often in a chunk: hunting
 
+    @staticmethod
+    def _elastic(sim):
+        """Energy in the normal springs (an upper bound's worth: the softest spring)."""
+        c = sim.scene.contacts
+        kn = sim.scene.materials.normal_stiffness
+        if not c.normal_force.size or kn.max() <= 0:
+            return 0.0
+        return 0.5 * float(np.sum(c.normal_force ** 2)) / float(kn[kn > 0].min())
+
     def __init__(self):
         self.ke = None
         self.growing = 0
         self.warned = False
 
-    def look(self, sim, targets, swings):
-        s, c = sim.scene.spheres, sim.scene.contacts
-        ke = float(np.sum(s.mass[:, None] * s.velocity ** 2)
-                   + np.sum(s.inertia[:, None] * s.angular_velocity ** 2)) * 0.5
-        kn = sim.scene.materials.normal_stiffness
-        elastic = 0.0
-        if c.normal_force.size and kn.max() > 0:
-            elastic = 0.5 * float(np.sum(c.normal_force ** 2)) / float(kn.max())
-        if self.ke is not None and ke > self.GROWTH * self.ke and ke > elastic:
+    def look(self, sim, targets, swings, ke):
+        if self.ke is not None and ke > self.GROWTH * self.ke and ke > self._elastic(sim):
             self.growing += 1
         else:
             self.growing = 0
@@ -620,24 +621,38 @@ class Simulation:
         c.valid = True
 
     # ----- cycling ------------------------------------------------------------------------
+    # what a step changes in place; a neighbour-list rebuild replaces the list arrays instead
+    _STEPPED_SPHERE = ("position", "velocity", "angular_velocity", "rotation", "force", "moment")
+    _STEPPED_CONTACT = ("shear_force", "normal_force", "sliding", "drift")
+    _LIST = ("start", "first", "second")
+
     def _checkpoint(self):
         """A copy of everything a step changes, to go back to when a run goes unstable."""
         sc = self.scene
-        return (copy.deepcopy(sc.spheres), copy.deepcopy(sc.contacts), sc.cell.lengths.copy(),
-                sc.cell.strain_rate.copy(), sc.cell.shear_step, sc.time, sc.cycle,
-                sc.stress.copy())
+        s, c = sc.spheres, sc.contacts
+        return ([getattr(s, f).copy() for f in self._STEPPED_SPHERE],
+                [getattr(c, f).copy() for f in self._STEPPED_CONTACT],
+                [getattr(c, f) for f in self._LIST], c.strain_since_build,
+                sc.cell.lengths.copy(), sc.cell.strain_rate.copy(), sc.cell.shear_step,
+                sc.time, sc.cycle, sc.stress.copy())
 
     def _restore(self, cp):
         sc = self.scene
-        (sc.spheres, sc.contacts, lengths, rates, sc.cell.shear_step, sc.time, sc.cycle,
-         stress) = cp
+        s, c = sc.spheres, sc.contacts
+        (sph, con, lists, c.strain_since_build, lengths, rates, sc.cell.shear_step, sc.time,
+         sc.cycle, stress) = cp
+        for f, a in zip(self._STEPPED_SPHERE, sph):
+            setattr(s, f, a)
+        for f, a in zip(self._STEPPED_CONTACT, con):
+            setattr(c, f, a)
+        for f, a in zip(self._LIST, lists):
+            setattr(c, f, a)
         sc.cell.lengths[:] = lengths
         sc.cell.strain_rate[:] = rates
         sc.stress[:] = stress
 
-    def _check_rates(self, targets):
+    def _check_rates(self, targets, dt):
         """A strain rate that changes the cell by more than 5% in one step is no loading."""
-        dt = self.time_step()
         sc = self.scene
         rates = np.abs(sc.cell.strain_rate).copy()
         rates[3] *= 2.0
@@ -650,19 +665,23 @@ class Simulation:
                               f"(GRID, or edmax of GAIN under servo)")
 
     def check_cycle(self, targets: dict):
+        """Refuse a Cycle that cannot run; returns the time step."""
         s = self.scene.spheres
         if s.count == 0:
             raise EngineError("there are no spheres: GENerate or CReat some first")
         if np.any(s.mass <= 0.0):
             types = sorted(set(int(t) for t in s.size_type[s.mass <= 0.0]))
             raise EngineError(f"no density is defined for size type(s) {types}: give Density first")
-        if not math.isfinite(self.critical_time_step()):
+        critical = self.critical_time_step()
+        if not math.isfinite(critical):
             raise EngineError("no contact stiffness is defined for the surface types present: "
                               "give Normal and SHear first")
         why = check_targets(targets, self.scene.servo.mode)
         if why:
             raise EngineError(why)
-        self._check_rates(targets)
+        dt = self.scene.time_step_fraction * critical
+        self._check_rates(targets, dt)
+        return dt
 
     def cycle(self, n, targets=None, chunk_callback=None, interrupt=None, chunk=None):
         """Run n steps.  ``chunk_callback(sim)`` runs after every chunk (of ``chunk`` steps);
@@ -670,10 +689,9 @@ class Simulation:
         targets = targets or {}
         if int(n) != n or n < 0:
             raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
-        self.check_cycle(targets)
+        dt = self.check_cycle(targets)
         sc = self.scene
         s, c, cell = sc.spheres, sc.contacts, sc.cell
-        dt = self.time_step()
         values, active = pack_targets(targets)
         if not c.valid or c.drift.shape[0] != s.count:
             self.rebuild_contacts()
@@ -751,7 +769,8 @@ class Simulation:
                         f"a cell width stopped being finite and positive at cycle {at}: the "
                         f"strain rates (GRID, or the servo's edmax) are far too large" + kept)
                 report.steps = done
-                why = watch.look(self, targets, int(stats[STAT_SERVO_SWINGS]))
+                why = watch.look(self, targets, int(stats[STAT_SERVO_SWINGS]),
+                                 float(stats[STAT_KINETIC]))
                 stats[STAT_SERVO_SWINGS] = 0
                 if why:
                     at = sc.cycle

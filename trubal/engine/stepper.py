@@ -39,7 +39,8 @@ STAT_CONTACTS, STAT_SLIDING, STAT_WORST_OVERLAP = 0, 1, 2
 STAT_LUB_PAIRS, STAT_LUB_CAP, STAT_LUB_OUT, STAT_LUB_IMPLICIT = 3, 4, 5, 6
 # steps in which a servo-driven rate jumped from one limit (+-edmax) to the other: hunting
 STAT_SERVO_SWINGS = 7
-N_STATS = 8
+STAT_KINETIC = 8     # kinetic energy after the last step (relative to the strain field)
+N_STATS = 9
 
 
 @nb.njit(cache=True)
@@ -131,8 +132,9 @@ def run_steps(max_steps, dt,
             w_member, w_pos, w_vel, w_xvel, w_stress, w_params = walls
             wall_update(force, vel, angvel, w_member, w_pos, w_vel, w_xvel, w_stress, w_params,
                         lengths[0] * lengths[2], dt)
-        max_drift2 = advance(pos, vel, angvel, rotation, mass, inertia, force, moment,
-                             fixity, has_fixity, alpha, dt, lengths, strain_rate, drift, planar)
+        max_drift2, stats[STAT_KINETIC] = advance(
+            pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity, alpha,
+            dt, lengths, strain_rate, drift, planar)
         # the cell deforms with the same rates the spheres just followed
         gdot = 2.0 * strain_rate[3]
         shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt

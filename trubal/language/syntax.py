@@ -107,8 +107,22 @@ def _unique_prefix(name: str, names) -> str:
     return name.lower()
 
 
+_RESOLVED = {}
+
+
 def resolve(word: str, names, what: str, tok: Token | None = None) -> str:
     """The one name that ``word`` abbreviates, or an InputError naming the candidates."""
+    key = (word.upper(), tuple(names))
+    hit = _RESOLVED.get(key)
+    if hit is not None:
+        return hit
+    name = _resolve(word, names, what, tok)
+    if len(_RESOLVED) < 4096:
+        _RESOLVED[key] = name
+    return name
+
+
+def _resolve(word: str, names, what: str, tok: Token | None = None) -> str:
     exact = [n for n in names if n.upper() == word.upper()]
     if exact:
         return exact[0]

@@ -1,0 +1,210 @@
+"""Performance figures (issue: performance): throughput against N, cost of each effect, the
+per-Cycle overhead, and start-up time.  `python -m bench perf [--large]`.
+
+Scenes: the dense periodic assembly of the thesis (radii 10 and 15 in number ratio 2:1,
+kn = ks = 2e8, friction 0.3, compacted under servo to a mean stress of 1e5); 300 and 3,000
+spheres are compacted from a random gas, larger ones are periodic tilings of the 3,000-sphere
+cell (same solid fraction and contacts; tiling keeps neighbours close in memory, a best case for
+caches).  Compacted scenes are kept in bench/results/ so a second run skips compaction.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def compacted(n):
+    from trubal.engine.simulation import Simulation
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f"scene_{n}.sav"
+    if path.exists():
+        try:
+            return Simulation.from_snapshot(str(path))[0]
+        except Exception:
+            pass
+    from .__main__ import dense_scene
+    sim = dense_scene(n)
+    sim.save(str(path))
+    return sim
+
+
+def tiled(base, k):
+    """k x k x k periodic copies of a scene (contact history starts afresh)."""
+    from trubal.engine.simulation import Simulation
+    sc = base.scene
+    L = sc.cell.lengths
+    n = sc.spheres.count
+    sim = Simulation(L * k, n * k ** 3, 0)
+    sim.scene.materials = copy.deepcopy(sc.materials)
+    sim.scene.damping = copy.deepcopy(sc.damping)
+    sim.scene.servo = copy.deepcopy(sc.servo)
+    sim.scene.time_step_fraction = sc.time_step_fraction
+    shifts = np.array([[a, b, c] for a in range(k) for b in range(k) for c in range(k)], float) * L
+    s = sc.spheres
+    pos = (s.position[None, :, :] + shifts[:, None, :]).reshape(-1, 3)
+    t = sim.scene.spheres
+    for name in ("velocity", "angular_velocity", "rotation", "radius", "mass", "inertia",
+                 "size_type", "surface_type", "fixity", "force", "moment"):
+        a = getattr(s, name)
+        setattr(t, name, np.concatenate([a] * k ** 3))
+    t.position = pos
+    return sim
+
+
+def _steps_for(n):
+    return max(100, int(2e6 / n))
+
+
+def measure(sim, steps=None, targets=None):
+    """Wall seconds per particle-step of `steps` cycles after a warm-up."""
+    targets = targets if targets is not None else {"S0": -1e5}
+    sim.cycle(50, targets)
+    steps = steps or _steps_for(sim.scene.spheres.count)
+    t0 = time.perf_counter()
+    sim.cycle(steps, targets)
+    wall = time.perf_counter() - t0
+    return wall / (steps * sim.scene.spheres.count), steps / wall
+
+
+def nbytes_per_sphere(sim):
+    s, c = sim.scene.spheres, sim.scene.contacts
+    total = sum(getattr(s, f).nbytes for f in vars(s)) + sum(
+        v.nbytes for v in vars(c).values() if hasattr(v, "nbytes"))
+    return total / s.count
+
+
+def throughput(large=False):
+    base3k = compacted(3000)
+    scenes = [("300", compacted(300)), ("3000", base3k)]
+    for k in ((2, 3) if not large else (2, 3, 4, 5)):
+        scenes.append((f"3000x{k}^3", tiled(base3k, k)))
+    rows = []
+    print(f"{'scene':>12s} {'N':>8s} {'cycles/s':>10s} {'p-steps/s':>12s} {'ns/p-step':>10s} "
+          f"{'B/sphere':>9s} {'contacts/sphere':>16s}")
+    for name, sim in scenes:
+        per, cps = measure(sim)
+        n = sim.scene.spheres.count
+        m = sim.measure()
+        rows.append({"scene": name, "N": n, "threads": 1, "cycles_per_s": round(cps, 1),
+                     "particle_steps_per_s": round(1 / per), "ns_per_particle_step":
+                     round(per * 1e9, 1), "bytes_per_sphere": round(nbytes_per_sphere(sim)),
+                     "contacts_per_sphere": round(m["contacts"] / n, 2)})
+        r = rows[-1]
+        print(f"{name:>12s} {n:8d} {r['cycles_per_s']:10.1f} {r['particle_steps_per_s']:12d} "
+              f"{r['ns_per_particle_step']:10.1f} {r['bytes_per_sphere']:9d} "
+              f"{r['contacts_per_sphere']:16.2f}")
+    ns = np.array([r["N"] for r in rows], float)
+    t = np.array([r["ns_per_particle_step"] * r["N"] for r in rows])
+    expo = float(np.polyfit(np.log(ns), np.log(t), 1)[0])
+    print(f"time per step ~ N^{expo:.3f} (goal <= 1.05)")
+    return rows, expo
+
+
+def effect_costs():
+    """ns per particle-step of the 3,000-sphere scene with one effect switched on at a time."""
+    base = compacted(3000)
+    base.set_damping(0.0, 0.0, 1, 1)
+
+    def variant(name):
+        sim = copy.deepcopy(base)
+        if name == "mass damping":
+            sim.set_damping(0.5, 0.25, 0, 1)
+        elif name == "stiffness damping":
+            sim.set_damping(0.5, 0.25, 1, 0)
+        elif name == "gravity":
+            sim.scene.gravity[:] = [0.0, 0.0, -1e-3]
+        elif name == "fixity (one sphere)":
+            sim.scene.spheres.fixity[0, :] = 1
+        elif name.startswith("lubrication"):
+            method = name.split()[-1]
+            sim.set_lubrication(1.0, method)
+        elif name == "hertz":
+            # a shear modulus whose Hertz stiffness at this stress is near the linear 2e8
+            sim.set_hertz(2e7, 0.2, 1)
+            sim.set_hertz(2e7, 0.2, 2)
+        return sim
+
+    names = ["lean", "mass damping", "stiffness damping", "gravity", "fixity (one sphere)",
+             "hertz", "lubrication closed", "lubrication database"]
+    rows = []
+    lean = None
+    for name in names * 1:
+        try:
+            sim = variant(name)
+        except (AttributeError, TypeError) as e:
+            print(f"  {name:24s} not measured ({e})")
+            continue
+        per, _ = measure(sim, steps=300)
+        ns = per * 1e9
+        lean = lean or ns
+        rows.append({"effect": name, "ns_per_particle_step": round(ns, 1),
+                     "extra_ns": round(ns - lean, 1)})
+        print(f"  {name:24s} {ns:8.1f} ns/p-step  ({ns - lean:+.1f} over lean)")
+    return rows
+
+
+def cycle_overhead():
+    """`c 1` given 1000 times against `c 1000` once, through the command interpreter."""
+    from trubal.session import Session
+    import io
+    sim = compacted(300)
+    times = {}
+    for label, lines in (("c 1000 once", ["c 1000 s0=-1e5"]),
+                         ("c 1 x 1000", ["c 1 s0=-1e5"] * 1000)):
+        s = Session(out=io.StringIO(), err=io.StringIO())
+        s.sim = copy.deepcopy(sim)
+        s.commands_done = 1
+        s.execute("c 10 s0=-1e5")
+        t0 = time.perf_counter()
+        for line in lines:
+            s.execute(line)
+        times[label] = (time.perf_counter() - t0) / 1000
+        print(f"  {label:12s} {times[label] * 1e6:8.1f} us per cycle")
+    ratio = times["c 1 x 1000"] / times["c 1000 once"]
+    print(f"  ratio {ratio:.2f} (goal: within 1.2)")
+    return times, ratio
+
+
+def startup():
+    """Seconds from command to the end of a one-cycle deck: cold (empty kernel cache) and warm."""
+    deck = ("start 240 240 240 27 305 0\nrad 10 1\ngen 50 1 1\nno 2e8 1 1\nsh 2e8 1 1\n"
+            "dens 1000 1\nc 1\n")
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp) / "one.dat"
+        d.write_text(deck)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"))
+        for label in ("cold", "warm"):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "trubal.cli", "run", "--quiet", str(d)],
+                           cwd=tmp, env=env, check=True, capture_output=True)
+            out[label] = time.perf_counter() - t0
+            print(f"  {label} start to first cycle done: {out[label]:.2f} s")
+    return out
+
+
+def main(large=False):
+    from .__main__ import _save
+    print("== throughput (one thread)")
+    rows, expo = throughput(large)
+    _save("throughput.csv", rows)
+    print("== cost of each effect alone (N = 3000)")
+    _save("effects.csv", effect_costs())
+    print("== per-Cycle overhead (N = 300)")
+    cycle_overhead()
+    print("== start-up")
+    startup()
+
+
+if __name__ == "__main__":
+    main("--large" in sys.argv)
