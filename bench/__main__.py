@@ -29,19 +29,23 @@ def _trubal():
 
 
 def bench_decks():
+    """Both decks in one `trubal run` (as a user runs them), after a warm-up run that compiles
+    or loads every kernel; per-deck figures come from the cycles each deck's history shows."""
     decks = [ROOT / "inputs" / "compaction.dat", ROOT / "inputs" / "triaxial-long.dat"]
     with tempfile.TemporaryDirectory() as tmp:
-        # warm-up: compiles (or loads from cache) every kernel
         subprocess.run(_trubal() + ["run", "--quiet", str(decks[0])], cwd=tmp, check=True,
                        stderr=subprocess.DEVNULL)
+        t0 = time.perf_counter()
+        subprocess.run(_trubal() + ["run", "--quiet"] + [str(d) for d in decks], cwd=tmp,
+                       check=True, stderr=subprocess.DEVNULL)
+        total = time.perf_counter() - t0
         rows = []
         for d in decks:
             t0 = time.perf_counter()
             subprocess.run(_trubal() + ["run", "--quiet", str(d)], cwd=tmp, check=True,
                            stderr=subprocess.DEVNULL)
             wall = time.perf_counter() - t0
-            hist = Path(tmp) / (d.stem + ".history.csv")
-            with open(hist) as fh:
+            with open(Path(tmp) / (d.stem + ".history.csv")) as fh:
                 r = list(csv.DictReader(fh))
             cycles = int(r[-1]["cycle"]) - (int(r[0]["cycle"]) if d.stem != "compaction" else 0)
             rows.append({"deck": d.name, "wall_s": round(wall, 3), "cycles": cycles,
@@ -50,13 +54,15 @@ def bench_decks():
         t0 = time.perf_counter()
         subprocess.run(_trubal() + ["--version"], cwd=tmp, check=True, capture_output=True)
         start_cost = time.perf_counter() - t0
-    total = sum(r["wall_s"] for r in rows)
-    print(f"{'deck':22s} {'wall s':>8s} {'cycles':>8s} {'cycles/s':>10s} {'p-steps/s':>12s}")
+    print(f"{'deck (own process)':22s} {'wall s':>8s} {'cycles':>8s} {'cycles/s':>10s} "
+          f"{'p-steps/s':>12s}")
     for r in rows:
         print(f"{r['deck']:22s} {r['wall_s']:8.2f} {r['cycles']:8d} {r['cycles_per_s']:10d} "
               f"{r['particle_steps_per_s']:12d}")
-    print(f"both decks: {total:.2f} s wall (goal: < 60 s, core issue; < 5 s, performance issue); "
-          f"interpreter start {start_cost:.2f} s")
+    print(f"both decks in one trubal run: {total:.2f} s wall (goals: < 60 s core issue, < 5 s "
+          f"performance issue); starting the interpreter alone: {start_cost:.2f} s")
+    rows.append({"deck": "both, one run", "wall_s": round(total, 3), "cycles": 0,
+                 "cycles_per_s": 0, "particle_steps_per_s": 0})
     _save("decks.csv", rows)
     return rows
 
