@@ -37,7 +37,7 @@ def test_completion_knows_the_state():
     words = completions(s, "")
     assert "cycle" in words and "print" in words and "vtk" in words
     assert "start" not in words and "restart" not in words
-    assert "creat" not in words                     # recognised but not available
+    assert "creat" in words and "2-d" in words      # the whole command set is available
 
 
 def test_completion_of_keywords_items_and_abbreviations():

@@ -60,7 +60,36 @@ def info(sim, m) -> str:
             f"{lub.out_of_table}   implicit squeeze updates {lub.implicit_pairs}")
     if sim.box_note:
         lines.append(f"  boxes: {sim.box_note}")
+    lines.extend(_extra_info(sim))
     return "\n".join(lines)
+
+
+def _extra_info(sim):
+    """Lines for the settings of the later commands: 2-D, gravity, Hertz, walls, window."""
+    sc = sim.scene
+    out = []
+    if sim.planar:
+        out.append(f"  2-D mode: motion in the x-y plane at z = {0.5 * sc.cell.lengths[2]:g}")
+    if np.any(sc.gravity != 0.0):
+        g = sc.gravity
+        out.append(f"  gravity {g[0]:g} {g[1]:g} {g[2]:g}")
+    mat = sc.materials
+    for t in np.nonzero(mat.hertz_shear_modulus > 0.0)[0]:
+        out.append(f"  Hertz-Mindlin size type {t}: G {mat.hertz_shear_modulus[t]:g}  "
+                   f"nu {mat.hertz_poisson[t]:g}")
+    w = sc.walls
+    if w.on:
+        out.append(f"  walls at y {w.position[0]:.6g} {w.position[1]:.6g}  y velocity "
+                   f"{w.velocity[0]:.4e} {w.velocity[1]:.4e}  x velocity {w.x_velocity[0]:g} "
+                   f"{w.x_velocity[1]:g}")
+        out.append(f"  wall normal stress bottom {w.stress[0]:.6e} top {w.stress[1]:.6e}"
+                   + (f" (target {w.normal_stress:g}, gain {w.gain:g}, vmax {w.max_velocity:g})"
+                      if w.servo else " (no servo: give WALL Nstress)"))
+    win = getattr(sim, "window", None)
+    if win is not None:
+        out.append("  window (PRint Balls and Contacts) x {:g}..{:g} y {:g}..{:g} z {:g}..{:g}"
+                   .format(*win))
+    return out
 
 
 def stress(sim, m) -> str:
