@@ -233,7 +233,7 @@ class Session:
                                f"(got {k['METHOD']!r})", "e.g. vis 1 method database")
         grid = k.get("GRID", lub.grid)
         self.sim.set_lubrication(c.args["eta"], method, grid, k.get("HMIN", lub.hmin),
-                                 k.get("HMAX", lub.hmax))
+                                 k.get("HMAX", lub.hmax), k.get("TOL", lub.tol))
 
     def do_gain(self, c):
         self.sim.set_servo_gain(c.args["g"], c.args["edmax"])

@@ -8,8 +8,11 @@ from trubal.lubrication import database as dbm
 
 
 def test_table_shape_and_no_capped_solves(lub_db):
-    assert lub_db.values.shape == (11, 16, 11, 11)
-    assert lub_db.values.size == 21296
+    # default: the thesis's spacing in h0, extended to the whole active range (HMAX 1.0)
+    assert lub_db.values.shape == (17, 16, 11, 11)
+    assert lub_db.values.size == 32912
+    assert lub_db.spec.h_range == (-1.0, 1.0)
+    assert dbm.THESIS_SPEC.size == 21296 and dbm.THESIS_SPEC.h_range == (-1.0, 0.25)
     assert lub_db.n_capped == 0
     assert np.all(lub_db.values >= 0.0)
 
@@ -41,7 +44,7 @@ def test_between_nodes_error_distribution(lub_db):
     thesis interpolation (eq. 4.27) vs the direct solver (see accuracy.md)."""
     rng = np.random.default_rng(11)
     n = 600
-    h = rng.uniform(-1.0, 0.25, n)
+    h = rng.uniform(-1.0, 1.0, n)
     w = rng.uniform(-0.05, 0.03, n)
     tx = rng.uniform(0.0, 0.02, n)
     ty = rng.uniform(0.0, 0.02, n)
@@ -57,14 +60,32 @@ def test_between_nodes_error_distribution(lub_db):
     assert np.abs(got - ref).max() < 0.05 * ref.max()
 
 
-def test_out_of_table_is_flagged(lub_db):
+def test_beyond_the_table(lub_db):
+    from trubal.lubrication import squeeze_force
+    # a gap above the table (HMAX raised beyond it): closed-form squeeze, flagged
+    f, st = lub_db.lookup(10.0, 10.0, 1.2, -0.01, hmax=1.5)
+    assert st & ST_OUT_OF_TABLE
+    assert f == pytest.approx(squeeze_force(10., 10., 1.2, -0.01, 1., 0.1, 1.5, True))
+    # in the default table up to HMAX = 1.0 (the thesis's stopped at 0.25)
     f, st = lub_db.lookup(10.0, 10.0, 0.6, -0.01)
-    assert st & ST_OUT_OF_TABLE
-    f, st = lub_db.lookup(10.0, 10.0, 0.2, -0.2)
-    assert st & ST_OUT_OF_TABLE
+    assert st == 0 and f > 0
+    # velocities beyond the table: exact by homogeneity (F(l v) = l F(v)), not flagged
+    # (at a node of the table, where the look-up is exact)
+    f4, st = lub_db.lookup(10.0, 10.0, 0.25, -0.2, wx2=0.04)
+    f1, _ = lub_db.lookup(10.0, 10.0, 0.25, -0.05, wx2=0.01)
+    assert st == 0 and f4 == pytest.approx(4.0 * f1, rel=1e-12)
+    direct = solve_pair(h0=0.25, w=-0.2, wx2=0.04, grid=20).fz
+    assert f4 == pytest.approx(direct, rel=1e-6)
     r = pair_force(M_DATABASE, 10., 10., 0.2, -0.01, 0., 0., 0., 0., 0., 0.,
                    1., 20, default_params(), lub_db.packed())
     assert r[5] == 0 and r[0] > 0
+
+
+def test_thesis_table_out_of_range_gap_is_flagged():
+    spec = dbm.DatabaseSpec(h_range=(-1.0, 0.25), nh=3, nw=3, ntx=2, nty=2, grid=8)
+    db = dbm.build(spec)
+    f, st = db.lookup(10.0, 10.0, 0.6, -0.01)
+    assert st & ST_OUT_OF_TABLE and f > 0
 
 
 def test_similarity_scaling_is_exact_for_equal_radii(lub_db):

@@ -20,17 +20,186 @@ packing a sphere has several lubricated neighbours, so m_share = 1 / (Zi/mi + Zj
 the number of lubricated pairs of each sphere this step (the same share rule as the
 stiffness-proportional dashpots): a lighter effective mass makes each pair's stopping impulse
 smaller, so the pairs together cannot reverse a sphere's approach either.
+
+Speed (docs/lubrication.md section 10): the method's force of every pair is computed first, in
+parallel (numba ``prange`` over fixed chunks of the pair list, each chunk with its own scratch),
+then a serial pass in list order does the implicit update and adds the forces to the spheres, so
+the result does not depend on the number of threads.  The direct method keeps each pair's
+pressure field in ``work`` and starts the next step's solve from it (a warm start); the fields
+follow the pairs across neighbour-list rebuilds (``inherit_pair_store``).
+
+``work`` (built by :func:`make_work`): a header of ``LW_HEADER`` floats (layout, and the
+measurements of the last step: fluid forces and their stress, read by
+trubal.engine.simulation.Simulation.lubrication_measure), the chunks' scratch, then per pair
+[valid, r0, field] for the direct method or the packed database table.
 """
 import numba as nb
 import numpy as np
 
 from ..lubrication.closed_form import (implicit_normal_gap_update, squeeze_coefficient,
                                        squeeze_force)
-from ..lubrication.constants import M_CLOSED, P_HMAX, P_HMIN, ST_CAP, ST_OUT_OF_TABLE
+from ..lubrication.constants import (M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS, P_HMAX, P_HMIN,
+                                     P_WARM, ST_CAP, ST_OUT_OF_TABLE, W_HEADER, work_size)
 from ..lubrication.reynolds import pair_force
 from .periodic import branch_vector
 
 IMPLICIT_ABOVE = 0.5   # c dt / m_share above which the squeeze is integrated implicitly
+N_CHUNKS = 32          # fixed pieces of the pair list for the parallel pass (any thread count)
+
+# header of the engine's lubrication work array
+LW_HEADER = 32
+LW_CHUNKS, LW_SCRATCH, LW_PAIRS, LW_SLOT, LW_TABLE = 0, 1, 2, 3, 4
+# measurements of the last step (written by lubrication_pass)
+LW_ACTIVE, LW_FSUM, LW_FMAX, LW_NFORCE = 8, 9, 10, 11
+LW_STRESS = 12          # 9 entries: the fluid's share of the stress sum (F (x) d)
+LW_FMAX_RUN = 21        # largest fluid force since the array was made
+
+
+def make_work(method, grid, n_pairs, table=None):
+    """The work array of the step loop: header, per-chunk scratch, per-pair fields or table."""
+    if method == M_DATABASE:
+        w = np.zeros(LW_HEADER + table.shape[0])
+        w[LW_HEADER:] = table
+        w[LW_TABLE] = LW_HEADER
+        return w
+    scratch = work_size(grid) if method in (M_DIRECT, M_THESIS) else 0
+    slot = ((grid + 1) * (grid + 1) + 2) if method == M_DIRECT else 0
+    w = np.zeros(LW_HEADER + N_CHUNKS * scratch + n_pairs * slot)
+    w[LW_CHUNKS] = N_CHUNKS
+    w[LW_SCRATCH] = scratch
+    w[LW_PAIRS] = n_pairs
+    w[LW_SLOT] = slot
+    return w
+
+
+@nb.njit(cache=True)
+def inherit_pair_store(old, old_start, old_second, new, new_start, new_second):
+    """Copy the stored pressure field of every pair present in both lists into ``new``
+    (both lists sorted by j within i, as neighbors.inherit_history)."""
+    slot = int(new[LW_SLOT])
+    if slot == 0 or int(old[LW_SLOT]) != slot:
+        return 0
+    base_old = LW_HEADER + int(old[LW_CHUNKS]) * int(old[LW_SCRATCH])
+    base_new = LW_HEADER + int(new[LW_CHUNKS]) * int(new[LW_SCRATCH])
+    n = new_start.shape[0] - 1
+    n_old = old_start.shape[0] - 1
+    kept = 0
+    for i in range(min(n, n_old)):
+        p = old_start[i]
+        pe = old_start[i + 1]
+        for q in range(new_start[i], new_start[i + 1]):
+            j = new_second[q]
+            while p < pe and old_second[p] < j:
+                p += 1
+            if p < pe and old_second[p] == j and old[base_old + p * slot] == 1.0:
+                a = base_old + p * slot
+                b = base_new + q * slot
+                for k in range(slot):
+                    new[b + k] = old[a + k]
+                kept += 1
+    new[LW_FMAX_RUN] = old[LW_FMAX_RUN]
+    return kept
+
+
+@nb.njit(cache=True, parallel=True)
+def _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
+                   eta, method, grid, params, work, fz_out, st_out, geo):
+    """Phase 1 (parallel): the method's normal force of every pair within HMAX.
+    st_out[p] = -1 for a pair out of range; geo[p] = (nx, ny, nz, dx, dy, dz, h0, w, sweeps)."""
+    hmax = params[P_HMAX]
+    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
+    gdot = 2.0 * strain_rate[3]
+    npairs = first.shape[0]
+    nchunk = int(work[LW_CHUNKS]) if method != M_DATABASE else N_CHUNKS
+    scratch = int(work[LW_SCRATCH])
+    slot = int(work[LW_SLOT])
+    store = LW_HEADER + nchunk * scratch
+    warm = method == M_DIRECT and slot > 0 and int(work[LW_PAIRS]) == npairs \
+        and params[P_WARM] != 0.0
+    nn = (grid + 1) * (grid + 1)
+    per = (npairs + nchunk - 1) // nchunk
+    for c in nb.prange(nchunk):
+        if method == M_DATABASE:
+            mwork = work[LW_HEADER:]
+        elif scratch > 0:
+            mwork = work[LW_HEADER + c * scratch:LW_HEADER + (c + 1) * scratch]
+        else:
+            mwork = work[0:1]
+        for p in range(c * per, min(npairs, (c + 1) * per)):
+            i = first[p]
+            j = second[p]
+            dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
+            ri = radius[i]
+            rj = radius[j]
+            d2 = dx * dx + dy * dy + dz * dz
+            reach = ri + rj + hmax
+            st_out[p] = -1
+            fz_out[p] = 0.0
+            if d2 > reach * reach:
+                if warm:
+                    work[store + p * slot] = 0.0
+                continue
+            dist = np.sqrt(d2)
+            h0 = dist - ri - rj
+            if h0 > hmax:
+                if warm:
+                    work[store + p * slot] = 0.0
+                continue
+            inv = 1.0 / dist
+            nx, ny, nz = dx * inv, dy * inv, dz * inv
+            # local frame: ex perpendicular to n, ey = n x ex
+            if abs(nx) < 0.9:
+                ax, ay, az = 1.0, 0.0, 0.0
+            else:
+                ax, ay, az = 0.0, 1.0, 0.0
+            an = ax * nx + ay * ny + az * nz
+            ex, ey, ez = ax - an * nx, ay - an * ny, az - an * nz
+            s = 1.0 / np.sqrt(ex * ex + ey * ey + ez * ez)
+            ex *= s
+            ey *= s
+            ez *= s
+            fx_, fy_, fz_ = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
+            # relative velocity of j's centre, affine field included
+            vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
+            vy = vel[j, 1] - vel[i, 1] + ed22 * dy
+            vz = vel[j, 2] - vel[i, 2] + ed33 * dz
+            w = vx * nx + vy * ny + vz * nz
+            ux = vx * ex + vy * ey + vz * ez
+            uy = vx * fx_ + vy * fy_ + vz * fz_
+            wx1 = angvel[i, 0] * ex + angvel[i, 1] * ey + angvel[i, 2] * ez
+            wy1 = angvel[i, 0] * fx_ + angvel[i, 1] * fy_ + angvel[i, 2] * fz_
+            wx2 = angvel[j, 0] * ex + angvel[j, 1] * ey + angvel[j, 2] * ez
+            wy2 = angvel[j, 0] * fx_ + angvel[j, 1] * fy_ + angvel[j, 2] * fz_
+            if warm:
+                # the pair's own field from the previous step (the frame turns with the pair
+                # by a tiny angle per step: the field is a start value only)
+                a = store + p * slot
+                mwork[0] = grid
+                mwork[1] = work[a + 1]
+                mwork[2] = work[a]
+                for k in range(nn):
+                    mwork[W_HEADER + k] = work[a + 2 + k]
+            elif scratch > 0:
+                mwork[2] = 0.0
+            fz, _fx, _fy, it, _res, st = pair_force(method, ri, rj, h0, w, ux, uy, wx1, wy1,
+                                                     wx2, wy2, eta, grid, params, mwork)
+            if warm:
+                a = store + p * slot
+                work[a] = mwork[2]
+                work[a + 1] = mwork[1]
+                for k in range(nn):
+                    work[a + 2 + k] = mwork[W_HEADER + k]
+            fz_out[p] = fz
+            st_out[p] = st
+            geo[p, 0] = nx
+            geo[p, 1] = ny
+            geo[p, 2] = nz
+            geo[p, 3] = dx
+            geo[p, 4] = dy
+            geo[p, 5] = dz
+            geo[p, 6] = h0
+            geo[p, 7] = w
+            geo[p, 8] = it
 
 
 @nb.njit(cache=True)
@@ -42,63 +211,41 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
     Returns (active pairs, iteration-cap hits, out-of-table look-ups, implicit updates)."""
     hmax = params[P_HMAX]
     hmin = params[P_HMIN]
-    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
-    gdot = 2.0 * strain_rate[3]
-    # pass 1: lubricated pairs per sphere (for each pair's share of the spheres' mass)
+    npairs = first.shape[0]
+    fz_all = np.empty(npairs)
+    st_all = np.empty(npairs, np.int64)
+    geo = np.empty((npairs, 9))
+    _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
+                   eta, method, grid, params, work, fz_all, st_all, geo)
+    # phase 2 (serial, list order): lubricated pairs per sphere (for each pair's share of the
+    # spheres' mass), then the implicit update and the forces
     lub_count[:] = 0
-    for p in range(first.shape[0]):
-        i = first[p]
-        j = second[p]
-        dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
-        reach = radius[i] + radius[j] + hmax
-        if dx * dx + dy * dy + dz * dz <= reach * reach:
-            lub_count[i] += 1
-            lub_count[j] += 1
+    for p in range(npairs):
+        if st_all[p] >= 0:
+            lub_count[first[p]] += 1
+            lub_count[second[p]] += 1
     n_active = 0
     n_cap = 0
     n_out = 0
     n_implicit = 0
-    for p in range(first.shape[0]):
+    n_force = 0
+    fsum = 0.0
+    fmax = 0.0
+    for a in range(9):
+        work[LW_STRESS + a] = 0.0
+    for p in range(npairs):
+        st = st_all[p]
+        if st < 0:
+            continue
         i = first[p]
         j = second[p]
-        dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
         ri = radius[i]
         rj = radius[j]
-        d2 = dx * dx + dy * dy + dz * dz
-        reach = ri + rj + hmax
-        if d2 > reach * reach:
-            continue
-        dist = np.sqrt(d2)
-        h0 = dist - ri - rj
-        if h0 > hmax:
-            continue
-        inv = 1.0 / dist
-        nx, ny, nz = dx * inv, dy * inv, dz * inv
-        # local frame: ex perpendicular to n, ey = n x ex
-        if abs(nx) < 0.9:
-            ax, ay, az = 1.0, 0.0, 0.0
-        else:
-            ax, ay, az = 0.0, 1.0, 0.0
-        an = ax * nx + ay * ny + az * nz
-        ex, ey, ez = ax - an * nx, ay - an * ny, az - an * nz
-        s = 1.0 / np.sqrt(ex * ex + ey * ey + ez * ez)
-        ex *= s
-        ey *= s
-        ez *= s
-        fx_, fy_, fz_ = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
-        # relative velocity of j's centre, affine field included
-        vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
-        vy = vel[j, 1] - vel[i, 1] + ed22 * dy
-        vz = vel[j, 2] - vel[i, 2] + ed33 * dz
-        w = vx * nx + vy * ny + vz * nz
-        ux = vx * ex + vy * ey + vz * ez
-        uy = vx * fx_ + vy * fy_ + vz * fz_
-        wx1 = angvel[i, 0] * ex + angvel[i, 1] * ey + angvel[i, 2] * ez
-        wy1 = angvel[i, 0] * fx_ + angvel[i, 1] * fy_ + angvel[i, 2] * fz_
-        wx2 = angvel[j, 0] * ex + angvel[j, 1] * ey + angvel[j, 2] * ez
-        wy2 = angvel[j, 0] * fx_ + angvel[j, 1] * fy_ + angvel[j, 2] * fz_
-        fz, _fx, _fy, _it, _res, st = pair_force(method, ri, rj, h0, w, ux, uy, wx1, wy1,
-                                                 wx2, wy2, eta, grid, params, work)
+        nx, ny, nz = geo[p, 0], geo[p, 1], geo[p, 2]
+        dx, dy, dz = geo[p, 3], geo[p, 4], geo[p, 5]
+        h0 = geo[p, 6]
+        w = geo[p, 7]
+        fz = fz_all[p]
         n_active += 1
         if st & ST_CAP:
             n_cap += 1
@@ -129,6 +276,10 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
             f = fz
         if f == 0.0:
             continue
+        n_force += 1
+        fsum += f
+        if f > fmax:
+            fmax = f
         gx, gy, gz = f * nx, f * ny, f * nz
         force[j, 0] += gx
         force[j, 1] += gy
@@ -145,4 +296,19 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
         stress_sum[2, 0] += gz * dx
         stress_sum[2, 1] += gz * dy
         stress_sum[2, 2] += gz * dz
+        work[LW_STRESS + 0] += gx * dx
+        work[LW_STRESS + 1] += gx * dy
+        work[LW_STRESS + 2] += gx * dz
+        work[LW_STRESS + 3] += gy * dx
+        work[LW_STRESS + 4] += gy * dy
+        work[LW_STRESS + 5] += gy * dz
+        work[LW_STRESS + 6] += gz * dx
+        work[LW_STRESS + 7] += gz * dy
+        work[LW_STRESS + 8] += gz * dz
+    work[LW_ACTIVE] = n_active
+    work[LW_NFORCE] = n_force
+    work[LW_FSUM] = fsum
+    work[LW_FMAX] = fmax
+    if fmax > work[LW_FMAX_RUN]:
+        work[LW_FMAX_RUN] = fmax
     return n_active, n_cap, n_out, n_implicit

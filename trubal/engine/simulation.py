@@ -176,7 +176,7 @@ class Simulation:
             raise EngineError(f"servo mode must be 0 or 1 (got {mode:g})")
         self.scene.servo.mode = int(mode)
 
-    def set_lubrication(self, viscosity, method="direct", grid=20, hmin=0.1, hmax=1.0):
+    def set_lubrication(self, viscosity, method="direct", grid=20, hmin=0.1, hmax=1.0, tol=None):
         """VIScosity: pore-fluid lubrication between pairs closer than hmax (0 = off)."""
         from ..lubrication.constants import METHOD_NAMES
         if not (math.isfinite(viscosity) and viscosity >= 0.0):
@@ -193,6 +193,8 @@ class Simulation:
         if not 0.0 < hmin < hmax:
             raise EngineError(f"the film limits must satisfy 0 < hmin < hmax (got hmin {hmin:g}, "
                               f"hmax {hmax:g})")
+        if tol is not None and not (math.isfinite(tol) and 0.0 < tol < 1.0):
+            raise EngineError(f"TOL must lie between 0 and 1 (got {tol:g})")
         if name == "database" and viscosity > 0.0:
             from ..lubrication.database import DatabaseSpec
             table_hmin = DatabaseSpec().hmin
@@ -204,25 +206,56 @@ class Simulation:
         before = self._reach() if self.scene.spheres.count else None
         lub.viscosity, lub.method, lub.grid = float(viscosity), METHOD_NAMES[name], int(grid)
         lub.hmin, lub.hmax = float(hmin), float(hmax)
+        if tol is not None:
+            lub.tol = float(tol)
         # the list range depends on hmax: build it again before the next step if it changed
         # (not otherwise, so that VIScosity 0 leaves a dry run exactly as it was)
         if before is not None and self._reach() != before:
             self.scene.contacts.valid = False
 
     def _lubrication_arrays(self):
-        """(params, work) for the step loop; the database table is built here, once."""
-        from ..lubrication.constants import M_DATABASE, M_DIRECT, M_THESIS, default_params, work_size
+        """(params, work) for the step loop (lubrication_pass.make_work).  The work array lives
+        on as long as the method, grid and pair list do: it carries each pair's pressure field
+        of the direct method from one step (and one CYCLE command) to the next, and the fields
+        follow the pairs across list rebuilds (rebuild_contacts); the database table is built,
+        or read from its cache, here, once."""
+        from ..lubrication.constants import M_DATABASE, M_DIRECT, P_WARM, default_params
+        from .lubrication_pass import LW_PAIRS, make_work
         lub = self.scene.lubrication
-        params = default_params(hmin=lub.hmin, hmax=lub.hmax)
+        params = default_params(hmin=lub.hmin, hmax=lub.hmax, tol=lub.tol)
         if not lub.on:
             return params, np.zeros(1)
-        if lub.method == M_DATABASE:
-            from ..lubrication.database import get_database
-            return params, get_database().packed()
-        if lub.method in (M_DIRECT, M_THESIS):
-            # one shared scratch field (no per-pair warm start: params[P_WARM] = 0)
-            return params, np.zeros(work_size(lub.grid))
-        return params, np.zeros(1)
+        if lub.method == M_DIRECT:
+            params[P_WARM] = 2.0    # warm start from each pair's field, rescaled
+        n_pairs = self.scene.contacts.first.shape[0]
+        key = (lub.method, lub.grid)
+        work = getattr(self, "_lub_work", None)
+        if (work is None or getattr(self, "_lub_key", None) != key
+                or (lub.method != M_DATABASE and int(work[LW_PAIRS]) != n_pairs)):
+            table = None
+            if lub.method == M_DATABASE:
+                from ..lubrication.database import get_database
+                table = get_database().packed()
+            work = make_work(lub.method, lub.grid, n_pairs, table)
+            self._lub_work, self._lub_key = work, key
+        return params, work
+
+    def _lubrication_inherit(self, old_start, old_second, start, second):
+        """After a list rebuild: carry the stored pressure fields over to the new pair list."""
+        work = getattr(self, "_lub_work", None)
+        lub = self.scene.lubrication
+        if work is None or not lub.on or getattr(self, "_lub_key", None) != (lub.method,
+                                                                              lub.grid):
+            return
+        from ..lubrication.constants import M_DATABASE, M_DIRECT
+        from .lubrication_pass import inherit_pair_store, make_work
+        if lub.method != M_DIRECT:
+            if lub.method != M_DATABASE:   # closed, thesis: only the size follows the list
+                self._lub_work = make_work(lub.method, lub.grid, second.shape[0])
+            return
+        new = make_work(lub.method, lub.grid, second.shape[0])
+        inherit_pair_store(work, old_start, old_second, new, start, second)
+        self._lub_work = new
 
     def _refresh_masses(self):
         s = self.scene.spheres
@@ -613,6 +646,7 @@ class Simulation:
             start, first, second = wall_logic.drop_pairs(start, first, second, w.member)
         shear, normal, sliding = neighbors.inherit_history(
             c.start, c.second, c.shear_force, c.normal_force, c.sliding, start, second)
+        self._lubrication_inherit(c.start, c.second, start, second)
         c.start, c.first, c.second = start, first, second
         c.shear_force, c.normal_force, c.sliding = shear, normal, sliding
         c.drift = np.zeros((s.count, 3))
@@ -744,6 +778,8 @@ class Simulation:
                     if status == STATUS_REBUILD:
                         self.rebuild_contacts()
                         scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
+                        if lubrication is not None:   # the work array follows the list
+                            lubrication = lubrication[:4] + (self._lubrication_arrays()[1],)
                         continue
                     if status == STATUS_DONE:
                         continue

@@ -151,6 +151,7 @@ class Lubrication:
     grid: int = 20
     hmin: float = 0.1
     hmax: float = 1.0
+    tol: float = 1e-5      # relative residual at which the direct solver stops (TOL)
     cap_hits: int = 0
     out_of_table: int = 0
     implicit_pairs: int = 0

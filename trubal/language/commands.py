@@ -74,8 +74,10 @@ SPECS = [
     Spec("2-D", usage="2-D"),
     # trubal's own
     Spec("VIScosity", [P("eta")], keywords={"METHOD": P("method", T), "GRID": P("n", I),
-                                            "HMIN": P("hmin"), "HMAX": P("hmax")},
-         usage="VIScosity eta [METHOD direct|database|closed|thesis] [GRID n] [HMIN h] [HMAX h]"),
+                                            "HMIN": P("hmin"), "HMAX": P("hmax"),
+                                            "TOL": P("tol")},
+         usage="VIScosity eta [METHOD direct|database|closed|thesis] [GRID n] [HMIN h] [HMAX h]"
+               " [TOL t]"),
     Spec("HELP", [P("word", T, True, "")], usage="HELP [command]"),
     Spec("VTK", [P("file", T)], keywords={"EVERY": P("n", I)}, usage="VTK file [EVERY n]"),
     Spec("CALL", [P("file", T)], usage="CALL file"),

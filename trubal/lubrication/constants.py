@@ -39,12 +39,13 @@ P_HMIN = 0        # film thickness of the flattened contact (thesis: 0.1)
 P_HMAX = 1        # active range: no force when h0 > HMAX (thesis: 1.0)
 P_TOL = 2         # relative residual tolerance of the conservative solver
 P_MAX_ITER = 3    # iteration (sweep) cap for both iterative schemes
-P_OMEGA = 4       # SOR factor; <= 0 means automatic 2/(1+sin(pi/n))
+P_OMEGA = 4       # SOR factor; <= 0 means automatic 2/(1+sin(2 pi/n))
 P_CAV = 5         # cavitation: 0 auto, 1 projected (Reynolds/Christopherson)
                   # 2 post-hoc clip (thesis listing), 3 none (full Sommerfeld)
 P_KIN = 6         # kinematics: 0 consistent (frame on line of centres),
                   # 1 the thesis's surface velocities (see docs/lubrication.md)
-P_WARM = 7        # 1: warm start from the pressure field stored in work
+P_WARM = 7        # 1: warm start from the pressure field stored in work,
+                  # 2: the same, rescaled first (reynolds._rescale_start)
 P_THESIS_TOL = 8  # thesis stopping rule: max |dp| between sweeps (0.01)
 P_THESIS_COSPHI = 9   # 1: thesis listing's cos(asin(r/r0)) weight on fz
 P_DB_SCALING = 10     # database radius scaling: 0 similarity, 1 thesis 4.28

@@ -264,8 +264,56 @@ def _residual(work, n, project):
 
 
 @njit(cache=True)
+def _rescale_start(work, n):
+    """Scale the start field p by the lambda >= 0 that minimises |lambda L p - B| (one matrix
+    product).  Between steps a pair's state changes mostly in the size of its velocities, and
+    the cavitating solution is homogeneous of degree one in them, so the rescaled previous
+    field is a much better start than the field itself."""
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    oE = oP + nn
+    oW = oE + nn
+    oN = oW + nn
+    oS = oN + nn
+    oD = oS + nn
+    oB = oD + nn
+    num = 0.0
+    den = 0.0
+    for k in range(nn):
+        d = work[oD + k]
+        if d == 0.0:
+            continue
+        lp = d * work[oP + k]
+        ce = work[oE + k]
+        if ce != 0.0:
+            lp -= ce * work[oP + k + 1]
+        cw = work[oW + k]
+        if cw != 0.0:
+            lp -= cw * work[oP + k - 1]
+        cn = work[oN + k]
+        if cn != 0.0:
+            lp -= cn * work[oP + k + m]
+        cs = work[oS + k]
+        if cs != 0.0:
+            lp -= cs * work[oP + k - m]
+        num += lp * work[oB + k]
+        den += lp * lp
+    if den > 0.0:
+        lam = num / den
+        if lam < 0.0:
+            lam = 0.0
+        for k in range(nn):
+            work[oP + k] *= lam
+
+
+@njit(cache=True)
 def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
-    """Red-black (projected) SOR; returns (sweeps, relative residual)."""
+    """Red-black (projected) SOR; returns (sweeps, relative residual).
+
+    Each sweep accumulates the size of its own updates, D (p_new - p_old)/omega, a cheap
+    estimate of the residual; only when that estimate is below tol is the true residual
+    computed (one matrix product), and the solve stops when the true one is below tol too."""
     m = n + 1
     nn = m * m
     oP = W_HEADER
@@ -277,26 +325,29 @@ def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
     oB = oD + nn
     it = 0
     res = _residual(work, n, project) / bnorm
-    check = 1
+    inv_om = 1.0 / omega
     while res > tol and it < max_iter:
+        est = 0.0
         for colour in range(2):
             for i in range(m):
                 j0 = (i + colour) & 1
                 base = i * m
                 for j in range(j0, m, 2):
                     k = base + j
-                    if work[oD + k] == 0.0:
+                    d = work[oD + k]
+                    if d == 0.0:
                         continue
                     g = _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
-                    v = work[oP + k] + omega * (g - work[oP + k])
+                    old = work[oP + k]
+                    v = old + omega * (g - old)
                     if project and v < 0.0:
                         v = 0.0
                     work[oP + k] = v
+                    r = d * (v - old) * inv_om
+                    est += r * r
         it += 1
-        if it % check == 0 or it >= max_iter:
+        if math.sqrt(est) <= tol * bnorm or it >= max_iter:
             res = _residual(work, n, project) / bnorm
-            # checking costs one sweep: check less often when far away
-            check = 1 if res < 100.0 * tol else 4
     return it, res
 
 
@@ -471,10 +522,15 @@ def solve_field(scheme, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, n,
         return 0.0, 0.0, 0.0, 0, 0.0, ST_OK
     max_iter = int(params[P_MAX_ITER])
     status = ST_OK
+    if warm and params[P_WARM] >= 2.0:
+        _rescale_start(work, n)
     if scheme == M_DIRECT:
         omega = params[P_OMEGA]
         if omega <= 0.0:
-            omega = 2.0 / (1.0 + math.sin(math.pi / n))
+            # measured optimum (docs/accuracy.md): the Poisson value of a grid of half the
+            # size, 2/(1 + sin(2 pi/n)); the Poisson value 2/(1 + sin(pi/n)) takes about twice
+            # the sweeps on these films (the h^3 weight makes the rim region dominate)
+            omega = 2.0 / (1.0 + math.sin(2.0 * math.pi / n))
         it, res = _solve_sor(work, n, omega, cav == CAV_PROJECTED,
                              params[P_TOL], bnorm, max_iter)
         if res > params[P_TOL]:
