@@ -62,3 +62,18 @@ def test_block_slides_at_exactly_mu():
     assert max(ratios) <= mu * (1 + 1e-12)
     # the shear force on the dragged sphere opposes its motion
     assert c.shear_force[0, 1] < 0
+
+
+def test_carried_shear_force_along_the_normal_is_not_inflated():
+    """A carried shear force that (by rounding) lies along the contact normal is dropped, not
+    blown back up to its old size in the tangent plane."""
+    sim = Simulation([50.0, 50.0, 50.0], 2, 0)
+    material(sim, 1e6, 1e6, 0.5, 1.0)
+    sim.create(20.0, 20.0, 20.0, 1, 1)
+    sim.create(21.99, 20.0, 20.0, 1, 1)
+    sim.set_time_step_fraction(1e-6)
+    sim.cycle(1)
+    c = sim.scene.contacts
+    c.shear_force[0] = [1e-11, 1e-27, 0.0]    # almost exactly along the normal (x)
+    sim.cycle(1)
+    assert np.linalg.norm(c.shear_force[0]) < 1e-20

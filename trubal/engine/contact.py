@@ -1,7 +1,12 @@
-"""The linear contact law of TRUBAL (thesis C.1), with Coulomb friction.
+"""The contact pass: forces between touching spheres, with Coulomb friction (thesis C.1).
 
-Normal force  Fn = kn * overlap  (the total form; TRUBAL's incremental form gives the same for
-linear springs except for the overlap already present at the step a contact forms).
+The normal law is chosen per scene: TRUBAL's linear springs (``hertz`` is None), or the
+Hertz-Mindlin law of the HERTZ command (contact_hertz.py), which then also sets the shear
+stiffness from the normal force.  numba compiles a separate loop for each choice, so the linear
+scene carries no Hertz code.  Everything else below is common to both laws.
+
+Linear normal force  Fn = kn * overlap  (the total form; TRUBAL's incremental form gives the same
+for linear springs except for the overlap already present at the step a contact forms).
 Shear force   carried from step to step, turned into the current contact plane, incremented
 by -ks * (tangential relative displacement of the contact point) and capped at mu * Fn.
 Optional stiffness-proportional (Rayleigh) damping adds dashpots of coefficient beta*kn (normal)
@@ -19,18 +24,20 @@ F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sig
 import numba as nb
 import numpy as np
 
+from .contact_hertz import hertz_stiffness
 from .periodic import branch_vector
 
 
 # error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
 # for non-finite values every step instead)
 @nb.njit(cache=True, error_model="numpy")
-def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
-                        shear_force, normal_force, sliding,
-                        kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
-                        lengths, shear_step, strain_rate, dt,
-                        force, moment, stress_sum):
-    """Accumulate contact forces and moments for one step.
+def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
+                 shear_force, normal_force, sliding,
+                 kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+                 lengths, shear_step, strain_rate, dt,
+                 force, moment, stress_sum, hertz=None):
+    """Accumulate contact forces and moments for one step.  ``hertz``: None (linear springs)
+    or (size_type, shear modulus per size type, Poisson's ratio per size type).
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
@@ -62,9 +69,14 @@ def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         overlap = reach - dist
         ti = surface_type[i]
         tj = surface_type[j]
-        kn = kn_table[ti, tj]
-        ks = ks_table[ti, tj]
         mu = mu_table[ti, tj]
+        if hertz is None:
+            kn = kn_table[ti, tj]
+            ks = ks_table[ti, tj]
+            fn = kn * overlap
+        else:
+            kn, ks, fn = hertz_stiffness(hertz, i, j, ri, rj, overlap, kn_table[ti, tj],
+                                         ks_table[ti, tj])
         # velocity of j's contact point relative to i's, including the affine field
         wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
         wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
@@ -85,18 +97,24 @@ def linear_contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         sy -= sn * ny
         sz -= sn * nz
         if old > 0.0:
-            now = old - sn * sn
+            now = sx * sx + sy * sy + sz * sz
             if now > 0.0:
-                # sqrt(old / now) to second order in the tilt (sn^2/old ~ (omega dt)^2)
+                # back to the carried size: sqrt(old / now) = sqrt(1 + q); a series when the
+                # tilt is small (always, in practice), none when the force lay mostly along
+                # the normal (then what is left is rounding, not a shear force to restore)
                 q = sn * sn / now
-                f = 1.0 + q * (0.5 - 0.125 * q)
+                if q < 1e-3:
+                    f = 1.0 + q * (0.5 - 0.125 * q)
+                elif q < 1.0:
+                    f = np.sqrt(1.0 + q)
+                else:
+                    f = 1.0
                 sx *= f
                 sy *= f
                 sz *= f
         sx -= ks * tx * dt
         sy -= ks * ty * dt
         sz -= ks * tz * dt
-        fn = kn * overlap
         limit = mu * fn
         s2 = sx * sx + sy * sy + sz * sz
         slide = 0

@@ -14,8 +14,7 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact_hertz import hertz_contact_pass
-from .contact_linear import linear_contact_pass
+from .contact import contact_pass
 from .gravity import add_gravity
 from .lubrication_pass import lubrication_pass
 from .motion import advance
@@ -80,19 +79,11 @@ def run_steps(max_steps, dt,
         moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
         shear_step = cell_scalars[CELL_SHEAR_STEP]
-        if hertz is None:
-            n_c, n_s, worst = linear_contact_pass(
-                pos, vel, angvel, radius, surface_type, first, second,
-                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
-        else:
-            h_size, h_gmod, h_poiss = hertz
-            n_c, n_s, worst = hertz_contact_pass(
-                pos, vel, angvel, radius, h_size, surface_type, first, second,
-                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, h_gmod,
-                h_poiss, beta, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
+        n_c, n_s, worst = contact_pass(
+            pos, vel, angvel, radius, surface_type, first, second,
+            shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+            mass, count_prev, count_next,
+            lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
         if beta > 0.0:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
