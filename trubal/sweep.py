@@ -80,9 +80,12 @@ def load_spec(path, overrides: dict | None = None) -> SweepSpec:
         if not os.path.exists(d):
             raise SweepError(f"{path}: deck {d} does not exist")
     params = {k: (v if isinstance(v, list) else [v]) for k, v in data.get("parameters", {}).items()}
-    for k, v in (overrides or {}).items():
-        params[k] = v
     seeds = list(sw.get("seeds", []))
+    for k, v in (overrides or {}).items():
+        if k == "SEED":          # --set SEED=1,2 replaces the spec's seeds
+            seeds = list(v)
+        else:
+            params[k] = v
     history = sw.get("history") or Path(decks[-1]).stem
     spec = SweepSpec(sw.get("name", path.stem), decks, params, seeds, history,
                      int(sw.get("history_every", 50)))
