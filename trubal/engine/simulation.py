@@ -24,6 +24,7 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_L
                       STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001
+MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 
 
@@ -185,8 +186,10 @@ class Simulation:
         if name not in METHOD_NAMES:
             raise EngineError(f"unknown lubrication method {method!r}: use one of "
                               f"{', '.join(METHOD_NAMES)}")
-        if int(grid) != grid or grid < 2:
-            raise EngineError(f"the grid must be a whole number of at least 2 (got {grid:g})")
+        if int(grid) != grid or not 2 <= grid <= MAX_REYNOLDS_GRID:
+            raise EngineError(f"the grid must be a whole number from 2 to {MAX_REYNOLDS_GRID} "
+                              f"(got {grid:g}); 20 is the thesis's, 80 is already within "
+                              f"0.01% of the exact squeeze force")
         for k, v in (("hmin", hmin), ("hmax", hmax)):
             if not math.isfinite(v):
                 raise EngineError(f"{k} must be a finite number (got {v:g})")
