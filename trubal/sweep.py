@@ -208,8 +208,9 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
                                      spec.history_every, pure=False): values
                        for values, d in pending}
             counts = {"done": 0, "failed": 0}
+            skipped = len(results)
             if progress:
-                progress(counts, len(futures), len(results))
+                progress(counts, len(futures), skipped)
             for fut in as_completed(futures):
                 values = futures[fut]
                 try:
@@ -220,7 +221,7 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
                 results[run_name(values)] = res
                 counts["done" if res["status"] == "done" else "failed"] += 1
                 if progress:
-                    progress(counts, len(futures), len(results))
+                    progress(counts, len(futures), skipped)
         finally:
             client.close()
             if cluster is not None:
@@ -300,7 +301,7 @@ def _command():
             raise SystemExit(2)
         shown = [0.0]
 
-        def progress(counts, total, known):
+        def progress(counts, total, skipped):
             if quiet:
                 return
             now = time.perf_counter()
@@ -309,9 +310,8 @@ def _command():
                 return
             shown[0] = now
             click.echo(f"  runs: {counts['done']} done, {counts['failed']} failed, "
-                       f"{total - finished} running or queued "
-                       f"({known - finished - (total - finished)} skipped as finished before)",
-                       err=True)
+                       f"{total - finished} running or queued; {skipped} finished before "
+                       f"(skipped)", err=True)
 
         results, wall = run_sweep(sp, output_dir, scheduler, workers, progress)
         failed = [r for r in results if r.get("status") != "done"]
