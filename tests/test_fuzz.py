@@ -304,9 +304,6 @@ def test_nul_in_file_names(workdir):
         s.execute("restart a\x00b.sav")
 
 
-@pytest.mark.xfail(strict=True, reason="VIScosity GRID has no upper bound: np.zeros of a huge "
-                   "work array raises ValueError at Cycle (lubrication owner: bound GRID in "
-                   "Simulation.set_lubrication)")
 def test_viscosity_grid_huge(workdir):
     s = _session(workdir)
     for line in SETUP + ["vis 1 grid 1e12"]:
