@@ -305,10 +305,10 @@ def test_nul_in_file_names(workdir):
 
 
 def test_viscosity_grid_huge(workdir):
+    """A grid whose work array cannot exist is refused when it is given, not at Cycle."""
     s = _session(workdir)
-    for line in SETUP + ["vis 1 grid 1e12"]:
+    for line in SETUP:
         s.execute(line)
-    try:
-        s.execute("c 5")
-    except DOCUMENTED:
-        pass
+    with pytest.raises(DOCUMENTED, match="grid must be a whole number from 2 to 400"):
+        s.execute("vis 1 grid 1e12")
+    s.execute("c 5")
