@@ -348,3 +348,25 @@ def test_example_decks_run(deck, tmp_path):
         assert text.count("modulus") == 3
     if deck == "plotting.dat":
         assert (tmp_path / "TRB.PS").read_text().count("showpage") == 3
+
+
+def test_walls_hold_their_normal_stress_in_3d():
+    """The manual warns its wall logic was never tried in 3-D; here it is, and it holds."""
+    from helpers import random_assembly
+    sim = random_assembly(n=200, width=60.0, rate=-0.2, cycles=1550)
+    sim.set_servo_gain(2e-8, 2e-2)
+    sim.set_damping(0.7, 5.0, 0, 1)
+    sim.set_servo_mode(1)
+    for _ in range(10):
+        sim.cycle(200, {"S0": -2e5})
+    sim.set_servo_mode(0)
+    sim.set_strain_rate(0, 0, 0, 0)
+    ly = sim.scene.cell.lengths[1]
+    sim.set_wall_positions(0.15 * ly, 0.85 * ly)
+    sim.set_wall_gain(1e-6)
+    sim.set_wall_max_velocity(0.5)
+    sim.set_wall_stress(-2e5)
+    sim.cycle(1500)
+    w = sim.scene.walls
+    assert not sim.planar and w.member.any()
+    assert np.all(np.abs(w.stress / -2e5 - 1) < 0.01), w.stress
