@@ -58,6 +58,13 @@ def info(sim, m) -> str:
         lines.append(
             f"  lubrication iteration-cap hits {lub.cap_hits}   look-ups outside the table "
             f"{lub.out_of_table}   implicit squeeze updates {lub.implicit_pairs}")
+        lm = sim.lubrication_measure() if hasattr(sim, "lubrication_measure") else None
+        if lm:
+            lines.append(
+                f"  fluid forces (last step): mean {lm['mean_fluid']:.4e}  largest "
+                f"{lm['max_fluid']:.4e}   / mean contact force {lm['mean_contact']:.4e}: "
+                f"{lm['ratio_mean']:.3e} and {lm['ratio_max']:.3e}   fluid share of the "
+                f"deviator {lm['deviator_share']:.3e}")
     if sim.box_note:
         lines.append(f"  boxes: {sim.box_note}")
     lines.extend(_extra_info(sim))

@@ -202,6 +202,11 @@ def _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
             geo[p, 8] = it
 
 
+# the same pass, serial: for the cheap methods (closed, database) a parallel region per step
+# costs more than it saves, and far more when the cores are shared with other processes
+_method_forces_serial = nb.njit(cache=True)(_method_forces.py_func)
+
+
 @nb.njit(cache=True)
 def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
                      strain_rate, dt, eta, method, grid, params, work, lub_count,
@@ -215,8 +220,12 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
     fz_all = np.empty(npairs)
     st_all = np.empty(npairs, np.int64)
     geo = np.empty((npairs, 9))
-    _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
-                   eta, method, grid, params, work, fz_all, st_all, geo)
+    if method == M_DIRECT or method == M_THESIS:
+        _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
+                       strain_rate, eta, method, grid, params, work, fz_all, st_all, geo)
+    else:
+        _method_forces_serial(pos, vel, angvel, radius, first, second, lengths, shear_step,
+                              strain_rate, eta, method, grid, params, work, fz_all, st_all, geo)
     # phase 2 (serial, list order): lubricated pairs per sphere (for each pair's share of the
     # spheres' mass), then the implicit update and the forces
     lub_count[:] = 0

@@ -184,3 +184,20 @@ def inherit_history(old_start, old_second, old_shear, old_normal, old_sliding,
                 normal[q] = old_normal[p]
                 sliding[q] = old_sliding[p]
     return shear, normal, sliding
+
+
+@nb.njit(cache=True)
+def reverse_index(n, second):
+    """For each sphere, the pairs in which it is the second sphere, in list order (CSR)."""
+    incoming_start = np.zeros(n + 1, np.int64)
+    for p in range(second.shape[0]):
+        incoming_start[second[p] + 1] += 1
+    for k in range(n):
+        incoming_start[k + 1] += incoming_start[k]
+    fill = incoming_start[:-1].copy()
+    incoming = np.empty(second.shape[0], np.int64)
+    for p in range(second.shape[0]):
+        k = second[p]
+        incoming[fill[k]] = p
+        fill[k] += 1
+    return incoming_start, incoming

@@ -243,6 +243,31 @@ class Simulation:
             self._lub_work, self._lub_key = work, key
         return params, work
 
+    def lubrication_measure(self):
+        """Size of the fluid forces of the last step against the contact forces: a dict with
+        the mean and largest fluid force (pairs with a fluid force), the mean and largest
+        contact normal force, their ratios, and the fluid's share of the deviator stress.
+        None when lubrication is off or no step has run with it."""
+        from .lubrication_pass import LW_FMAX, LW_FSUM, LW_NFORCE, LW_STRESS
+        work = getattr(self, "_lub_work", None)
+        if work is None or not self.scene.lubrication.on or work.shape[0] < LW_STRESS + 9:
+            return None
+        c = self.scene.contacts
+        fn = c.normal_force[c.normal_force > 0.0] if c.valid else np.zeros(0)
+        n_f = int(work[LW_NFORCE])
+        mean_f = float(work[LW_FSUM]) / n_f if n_f else 0.0
+        mean_c = float(fn.mean()) if fn.size else 0.0
+        t = work[LW_STRESS:LW_STRESS + 9].reshape(3, 3)
+        fluid = -0.5 * (t + t.T) / self.scene.cell.volume
+        st = self.scene.stress
+        q_fluid = fluid[2, 2] - 0.5 * (fluid[0, 0] + fluid[1, 1])
+        q_all = st[2, 2] - 0.5 * (st[0, 0] + st[1, 1])
+        return dict(pairs=n_f, mean_fluid=mean_f, max_fluid=float(work[LW_FMAX]),
+                    mean_contact=mean_c, max_contact=float(fn.max()) if fn.size else 0.0,
+                    ratio_mean=mean_f / mean_c if mean_c else 0.0,
+                    ratio_max=float(work[LW_FMAX]) / mean_c if mean_c else 0.0,
+                    deviator_share=q_fluid / q_all if q_all else 0.0)
+
     def _lubrication_inherit(self, old_start, old_second, start, second):
         """After a list rebuild: carry the stored pressure fields over to the new pair list."""
         work = getattr(self, "_lub_work", None)

@@ -14,7 +14,8 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import contact_pass
+from .contact import (contact_pass, contact_pass_parallel, gather_pair_forces,
+                      reduce_chunk_stats)
 from .gravity import add_gravity
 from .lubrication_pass import lubrication_pass
 from .motion import advance
@@ -51,12 +52,14 @@ def run_steps(max_steps, dt,
               servo_values, servo_active, servo_gain, servo_max_rate, servo_mode,
               alpha, beta, gravity, has_fixity, planar,
               skin, pair_reach, overlap_limit, stress, stats, lubrication, hertz=None,
-              walls=None):
+              walls=None, threaded=None):
     """``gravity``: None or the acceleration (3,); ``lubrication``: None or the tuple
     (viscosity, method, grid, params, work) of lubrication_pass; ``hertz``: None for the
     linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
-    params) of walls.wall_update."""
+    params) of walls.wall_update; ``threaded``: None for the serial contact pass, else the
+    buffers (start, incoming_start, incoming, pair_force, pair_turn, chunk_stats) of the
+    two-phase parallel pass (contact.py)."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -79,11 +82,22 @@ def run_steps(max_steps, dt,
         moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
         shear_step = cell_scalars[CELL_SHEAR_STEP]
-        n_c, n_s, worst = contact_pass(
-            pos, vel, angvel, radius, surface_type, first, second,
-            shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-            mass, count_prev, count_next,
-            lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
+        if threaded is None:
+            n_c, n_s, worst = contact_pass(
+                pos, vel, angvel, radius, surface_type, first, second,
+                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
+        else:
+            t_start, t_in_start, t_in, t_force, t_turn, t_stats = threaded
+            contact_pass_parallel(
+                pos, vel, angvel, radius, surface_type, t_start, first, second,
+                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                mass, count_prev, lengths, shear_step, strain_rate, dt,
+                t_force, t_turn, t_stats, hertz)
+            gather_pair_forces(t_start, t_in_start, t_in, radius, normal_force, t_force, t_turn,
+                               force, moment, count_next, beta > 0.0)
+            n_c, n_s, worst = reduce_chunk_stats(t_stats, stress_sum)
         if beta > 0.0:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0

@@ -9,6 +9,13 @@ Public entry points:
 * :mod:`constants` -- method codes, params layout, status bits.
 """
 
+import os as _os
+
+# numba's OpenMP workers otherwise busy-wait after each parallel region (the direct method's
+# pair solves, the table build); on a machine whose cores are shared that spinning slowed the
+# database method's runs 18-fold (130 against 2300 cycles/s).  A user's own setting wins.
+_os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
 from .constants import (M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS, ST_BAD_INPUT,
                         ST_CAP, ST_INACTIVE, ST_OK, ST_OUT_OF_TABLE,
                         default_params, work_size)

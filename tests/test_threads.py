@@ -1,0 +1,75 @@
+"""The two-phase threaded contact pass: same results for any thread count, and the same
+physics as the serial pass (to rounding)."""
+import copy
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from trubal.engine import simulation as simmod
+from helpers import lattice
+
+
+def jiggled_fcc(nx=10):
+    # 4 nx^3 spheres of a face-centred cubic lattice with a small overlap, set moving
+    a = 2.0
+    sim = lattice("fcc", nx, a, radius=(a + 0.01) / 2, kn=1e7, ks=1e7, mu=0.3)
+    rng = np.random.default_rng(7)
+    s = sim.scene.spheres
+    s.velocity[:] = rng.normal(0.0, 1e-3, s.velocity.shape)
+    s.angular_velocity[:] = rng.normal(0.0, 1e-3, s.angular_velocity.shape)
+    sim.set_time_step_fraction(0.05)
+    sim.set_damping(0.3, 1.0, 0, 0)
+    return sim
+
+
+def run(sim, threads, steps=30):
+    sim = copy.deepcopy(sim)
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        sim.cycle(steps)
+    finally:
+        numba.set_num_threads(old)
+    return sim
+
+
+@pytest.fixture(scope="module")
+def scene():
+    sim = jiggled_fcc()
+    assert sim.scene.spheres.count >= simmod.THREADED_FROM
+    return sim
+
+
+def state(sim):
+    s, c = sim.scene.spheres, sim.scene.contacts
+    return [s.position, s.velocity, s.angular_velocity, s.force, s.moment, c.shear_force,
+            c.normal_force, sim.scene.stress]
+
+
+def test_threaded_pass_is_used_and_independent_of_threads(scene):
+    one = run(scene, 1)
+    two = run(scene, 2)
+    assert one._threaded is not None
+    for a, b in zip(state(one), state(two)):
+        assert np.array_equal(a, b)
+
+
+def test_threaded_pass_matches_the_serial_pass(scene, monkeypatch):
+    """Over a few steps the two agree to rounding; over more, the packing's chaos amplifies
+    the rounding of the different summation order, but only so far."""
+    threaded = run(scene, 2, steps=3)
+    long_threaded = run(scene, 2)
+    monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+    serial = run(scene, 1, steps=3)
+    long_serial = run(scene, 1)
+    assert serial._threaded is None
+    for a, b in zip(state(threaded), state(serial)):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * max(np.abs(b).max(), 1.0))
+    for a, b in zip(state(long_threaded), state(long_serial)):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-9 * max(np.abs(b).max(), 1.0))
+    # and the lattice's stress is still p = 2 sqrt(2) k delta / a^2 at the start
+    first = run(scene, 2, steps=1)
+    p = 2.0 * math.sqrt(2.0) * 1e7 * 0.01 / 4.0
+    np.testing.assert_allclose(np.diag(first.scene.stress), -p, rtol=2e-3)
