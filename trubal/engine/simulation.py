@@ -24,6 +24,9 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_L
                       STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001
+# From this many spheres on, the contact pass runs in two phases over threads (contact.py).
+# The choice depends on N only, never on the thread count, so results do not either.
+THREADED_FROM = 4000
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 
@@ -681,6 +684,23 @@ class Simulation:
         c.strain_since_build = 0.0
         c.skin = skin
         c.valid = True
+        self._threaded = None
+
+    def _threaded_buffers(self):
+        """Buffers of the two-phase parallel contact pass, or None below THREADED_FROM."""
+        s, c = self.scene.spheres, self.scene.contacts
+        if s.count < THREADED_FROM:
+            return None
+        buf = getattr(self, "_threaded", None)
+        if buf is None or buf[0] is not c.start:
+            from .contact import CHUNK, N_CHUNK_STATS
+            incoming_start, incoming = neighbors.reverse_index(s.count, c.second)
+            npairs = c.second.shape[0]
+            buf = (c.start, incoming_start, incoming, np.zeros((npairs, 3)),
+                   np.zeros((npairs, 3)),
+                   np.zeros(((s.count + CHUNK - 1) // CHUNK, N_CHUNK_STATS)))
+            self._threaded = buf
+        return buf
 
     # ----- cycling ------------------------------------------------------------------------
     # what a step changes in place; a neighbour-list rebuild replaces the list arrays instead
@@ -798,7 +818,8 @@ class Simulation:
                         cell.lengths, scalars, cell.strain_rate,
                         values, active, sc.servo.gain, sc.servo.max_strain_rate, sc.servo.mode,
                         alpha, beta, gravity, has_fixity, self.planar,
-                        skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication, hertz, walls)
+                        skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication, hertz, walls,
+                        self._threaded_buffers())
                     done += steps
                     sc.cycle += steps
                     cell.shear_step, sc.time = scalars[CELL_SHEAR_STEP], scalars[CELL_TIME]
