@@ -922,7 +922,18 @@ class Simulation:
         meta = {"rng": self.rng.bit_generator.state, "planar": self.planar,
                 "window": None if self.window is None else [float(v) for v in self.window]}
         meta.update(extra_meta or {})
-        snapshot.save(path, self.scene, {"meta": meta})
+        arrays = {}
+        # the direct method's per-pair pressure fields start the next solves: without them a
+        # restart would continue only to within the solver tolerance, not bit for bit
+        work = getattr(self, "_lub_work", None)
+        lub = self.scene.lubrication
+        if work is not None and lub.on and getattr(self, "_lub_key", None) == (lub.method,
+                                                                                lub.grid):
+            from ..lubrication.constants import M_DIRECT
+            if lub.method == M_DIRECT:
+                arrays["lubrication_work"] = work
+                meta["lubrication_work_key"] = [int(lub.method), int(lub.grid)]
+        snapshot.save(path, self.scene, {"meta": meta, "arrays": arrays})
 
     @classmethod
     def from_snapshot(cls, path):
@@ -942,4 +953,8 @@ class Simulation:
         sim.box_note = ""
         sim.notes = []
         sim._layout = None
+        key = extra["meta"].get("lubrication_work_key")
+        work = extra.get("arrays", {}).get("lubrication_work")
+        if key is not None and work is not None and work.dtype == np.float64 and work.ndim == 1:
+            sim._lub_work, sim._lub_key = work.copy(), tuple(int(v) for v in key)
         return sim, extra["meta"]
