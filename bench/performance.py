@@ -88,23 +88,34 @@ def throughput(large=False):
     scenes = [("300", compacted(300)), ("3000", base3k)]
     for k in ((2, 3) if not large else (2, 3, 4, 5)):
         scenes.append((f"3000x{k}^3", tiled(base3k, k)))
+    import numba
+    from trubal.engine.simulation import THREADED_FROM
     rows = []
-    print(f"{'scene':>12s} {'N':>8s} {'cycles/s':>10s} {'p-steps/s':>12s} {'ns/p-step':>10s} "
-          f"{'B/sphere':>9s} {'contacts/sphere':>16s}")
-    for name, sim in scenes:
-        per, cps = measure(sim)
-        n = sim.scene.spheres.count
-        m = sim.measure()
-        rows.append({"scene": name, "N": n, "threads": 1, "cycles_per_s": round(cps, 1),
-                     "particle_steps_per_s": round(1 / per), "ns_per_particle_step":
-                     round(per * 1e9, 1), "bytes_per_sphere": round(nbytes_per_sphere(sim)),
-                     "contacts_per_sphere": round(m["contacts"] / n, 2)})
-        r = rows[-1]
-        print(f"{name:>12s} {n:8d} {r['cycles_per_s']:10.1f} {r['particle_steps_per_s']:12d} "
-              f"{r['ns_per_particle_step']:10.1f} {r['bytes_per_sphere']:9d} "
-              f"{r['contacts_per_sphere']:16.2f}")
-    ns = np.array([r["N"] for r in rows], float)
-    t = np.array([r["ns_per_particle_step"] * r["N"] for r in rows])
+    print(f"{'scene':>12s} {'N':>8s} {'threads':>7s} {'cycles/s':>10s} {'p-steps/s':>12s} "
+          f"{'ns/p-step':>10s} {'B/sphere':>9s} {'contacts/sphere':>16s}")
+    most = numba.config.NUMBA_NUM_THREADS
+    for name, base in scenes:
+        n = base.scene.spheres.count
+        for threads in ([1, min(2, most)] if n >= THREADED_FROM and most > 1 else [1]):
+            sim = copy.deepcopy(base)
+            numba.set_num_threads(threads)
+            try:
+                per, cps = measure(sim)
+            finally:
+                numba.set_num_threads(most)
+            m = sim.measure()
+            rows.append({"scene": name, "N": n, "threads": threads, "cycles_per_s":
+                         round(cps, 1), "particle_steps_per_s": round(1 / per),
+                         "ns_per_particle_step": round(per * 1e9, 1),
+                         "bytes_per_sphere": round(nbytes_per_sphere(sim)),
+                         "contacts_per_sphere": round(m["contacts"] / n, 2)})
+            r = rows[-1]
+            print(f"{name:>12s} {n:8d} {threads:7d} {r['cycles_per_s']:10.1f} "
+                  f"{r['particle_steps_per_s']:12d} {r['ns_per_particle_step']:10.1f} "
+                  f"{r['bytes_per_sphere']:9d} {r['contacts_per_sphere']:16.2f}")
+    one = [r for r in rows if r["threads"] == 1]
+    ns = np.array([r["N"] for r in one], float)
+    t = np.array([r["ns_per_particle_step"] * r["N"] for r in one])
     expo = float(np.polyfit(np.log(ns), np.log(t), 1)[0])
     print(f"time per step ~ N^{expo:.3f} (goal <= 1.05)")
     return rows, expo
