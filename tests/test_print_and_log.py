@@ -63,3 +63,15 @@ def test_new_then_start_again_and_stop(tmp_path):
     assert "x 30" in out.getvalue()
     assert "--- info ---" not in out.getvalue()    # nothing runs after Stop
     assert (tmp_path / "n-2.history.csv").exists()
+
+
+def test_print_after_a_setting_that_asks_for_a_rebuild_still_counts_contacts(tmp_path):
+    """VIScosity (and GENerate) mark the list for a rebuild; the last step's contacts are
+    still there and PRint must show them, not zero."""
+    p = tmp_path / "v.dat"
+    p.write_text(DECK.replace("log off\npr g\nc 10\n", "") + "vis 1 method closed\npr i\n")
+    out = io.StringIO()
+    assert run_deck(str(p), options=Options(workdir=str(tmp_path)), out=out,
+                    err=io.StringIO()) == 0
+    infos = [ln for ln in out.getvalue().splitlines() if "coordination" in ln]
+    assert len(infos) == 2 and infos[0] == infos[1] and " contacts 0 " not in infos[1]

@@ -123,7 +123,7 @@ def balls(sim, m, window=None) -> str:
 
 def _contact_rows(sim, every=False):
     c = sim.scene.contacts
-    if not c.valid:
+    if not c.readable:
         return []
     rows = []
     s = sim.scene.spheres
@@ -156,7 +156,7 @@ def contacts(sim, m, flags=(), window=None) -> str:
 
 def chist(sim, m, bins=10) -> str:
     c = sim.scene.contacts
-    f = c.normal_force[c.normal_force > 0.0] if c.valid else np.zeros(0)
+    f = c.normal_force[c.normal_force > 0.0] if c.readable else np.zeros(0)
     lines = ["--- contact normal-force histogram ---"]
     if f.size == 0:
         lines.append("  no contacts")

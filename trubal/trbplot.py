@@ -76,7 +76,7 @@ def elements(sim, items, saved=None):
         for y in sc.walls.position:
             y = y % L[1]
             out["line"].append((0.0, y, L[0], y, 0.02 * rmax * 4))
-    if "Forces" in items and c.valid and c.normal_force.shape[0] == c.first.shape[0]:
+    if "Forces" in items and c.readable:
         loaded = np.nonzero(c.normal_force > 0.0)[0]
         if loaded.size:
             fmax = float(c.normal_force[loaded].max())

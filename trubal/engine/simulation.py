@@ -256,7 +256,7 @@ class Simulation:
         if work is None or not self.scene.lubrication.on or work.shape[0] < LW_STRESS + 9:
             return None
         c = self.scene.contacts
-        fn = c.normal_force[c.normal_force > 0.0] if c.valid else np.zeros(0)
+        fn = c.normal_force[c.normal_force > 0.0] if c.readable else np.zeros(0)
         n_f = int(work[LW_NFORCE])
         mean_f = float(work[LW_FSUM]) / n_f if n_f else 0.0
         mean_c = float(fn.mean()) if fn.size else 0.0
@@ -443,7 +443,7 @@ class Simulation:
         from .contact_hertz import hertz_tangent_stiffness
         sc = self.scene
         s, c, mat = sc.spheres, sc.contacts, sc.materials
-        if not mat.hertz_on or not c.valid or c.normal_force.shape[0] != c.first.shape[0]:
+        if not mat.hertz_on or not c.readable:
             return None
         loaded = c.normal_force > 0.0
         if not loaded.any():
@@ -882,7 +882,7 @@ class Simulation:
         sc = self.scene
         s, c, cell = sc.spheres, sc.contacts, sc.cell
         n = s.count
-        if n and c.valid and c.normal_force.shape[0] == c.first.shape[0]:
+        if n and c.readable:
             n_c, n_s, mean_c, mean_r, ke = contact_statistics(
                 c.normal_force, c.shear_force, c.sliding, s.force, s.mass, s.inertia,
                 s.velocity, s.angular_velocity)

@@ -203,6 +203,13 @@ class Contacts:
     def count(self) -> int:
         return int(self.first.shape[0])
 
+    @property
+    def readable(self) -> bool:
+        """The carried forces belong to the listed pairs.  ``valid`` False only asks for a
+        rebuild before the next step (after GENerate, VIScosity, ...); the forces of the last
+        step are still there to be measured and printed."""
+        return self.normal_force.shape[0] == self.first.shape[0]
+
 
 @dataclass
 class Scene:
