@@ -73,30 +73,23 @@ def make_work(method, grid, n_pairs, table=None):
 
 
 @nb.njit(cache=True)
-def inherit_pair_store(old, old_start, old_second, new, new_start, new_second):
-    """Copy the stored pressure field of every pair present in both lists into ``new``
-    (both lists sorted by j within i, as neighbors.inherit_history)."""
+def inherit_pair_store(old, new, source):
+    """Copy the stored pressure field of every pair present in both lists into ``new``;
+    ``source`` maps each new pair to its old index (neighbors.pair_map)."""
     slot = int(new[LW_SLOT])
     if slot == 0 or int(old[LW_SLOT]) != slot:
         return 0
     base_old = LW_HEADER + int(old[LW_CHUNKS]) * int(old[LW_SCRATCH])
     base_new = LW_HEADER + int(new[LW_CHUNKS]) * int(new[LW_SCRATCH])
-    n = new_start.shape[0] - 1
-    n_old = old_start.shape[0] - 1
     kept = 0
-    for i in range(min(n, n_old)):
-        p = old_start[i]
-        pe = old_start[i + 1]
-        for q in range(new_start[i], new_start[i + 1]):
-            j = new_second[q]
-            while p < pe and old_second[p] < j:
-                p += 1
-            if p < pe and old_second[p] == j and old[base_old + p * slot] == 1.0:
-                a = base_old + p * slot
-                b = base_new + q * slot
-                for k in range(slot):
-                    new[b + k] = old[a + k]
-                kept += 1
+    for q in range(source.shape[0]):
+        p = source[q]
+        if p >= 0 and old[base_old + p * slot] == 1.0:
+            a = base_old + p * slot
+            b = base_new + q * slot
+            for k in range(slot):
+                new[b + k] = old[a + k]
+            kept += 1
     new[LW_FMAX_RUN] = old[LW_FMAX_RUN]
     return kept
 

@@ -161,15 +161,12 @@ def build_neighbor_list(pos, radius, lengths, shear_step, layout, margin):
 
 
 @nb.njit(cache=True)
-def inherit_history(old_start, old_second, old_shear, old_normal, old_sliding,
-                    new_start, new_second):
-    """Copy the carried quantities of every pair present in both lists (both sorted by j)."""
+def pair_map(old_start, old_second, new_start, new_second):
+    """For every pair of the new list, its index in the old list, or -1 for a pair that is new
+    (both lists sorted by j within i, so one merge per sphere)."""
     n = new_start.shape[0] - 1
-    npairs = new_second.shape[0]
-    shear = np.zeros((npairs, 3))
-    normal = np.zeros(npairs)
-    sliding = np.zeros(npairs, np.uint8)
     n_old = old_start.shape[0] - 1
+    source = np.full(new_second.shape[0], -1, np.int64)
     for i in range(min(n, n_old)):
         p = old_start[i]
         pe = old_start[i + 1]
@@ -178,11 +175,25 @@ def inherit_history(old_start, old_second, old_shear, old_normal, old_sliding,
             while p < pe and old_second[p] < j:
                 p += 1
             if p < pe and old_second[p] == j:
-                shear[q, 0] = old_shear[p, 0]
-                shear[q, 1] = old_shear[p, 1]
-                shear[q, 2] = old_shear[p, 2]
-                normal[q] = old_normal[p]
-                sliding[q] = old_sliding[p]
+                source[q] = p
+    return source
+
+
+@nb.njit(cache=True)
+def inherit_history(source, old_shear, old_normal, old_sliding):
+    """The carried quantities of the new list's pairs, taken from the old list (pair_map)."""
+    npairs = source.shape[0]
+    shear = np.zeros((npairs, 3))
+    normal = np.zeros(npairs)
+    sliding = np.zeros(npairs, np.uint8)
+    for q in range(npairs):
+        p = source[q]
+        if p >= 0:
+            shear[q, 0] = old_shear[p, 0]
+            shear[q, 1] = old_shear[p, 1]
+            shear[q, 2] = old_shear[p, 2]
+            normal[q] = old_normal[p]
+            sliding[q] = old_sliding[p]
     return shear, normal, sliding
 
 

@@ -271,7 +271,7 @@ class Simulation:
                     ratio_max=float(work[LW_FMAX]) / mean_c if mean_c else 0.0,
                     deviator_share=q_fluid / q_all if q_all else 0.0)
 
-    def _lubrication_inherit(self, old_start, old_second, start, second):
+    def _lubrication_inherit(self, source):
         """After a list rebuild: carry the stored pressure fields over to the new pair list."""
         work = getattr(self, "_lub_work", None)
         lub = self.scene.lubrication
@@ -282,10 +282,10 @@ class Simulation:
         from .lubrication_pass import inherit_pair_store, make_work
         if lub.method != M_DIRECT:
             if lub.method != M_DATABASE:   # closed, thesis: only the size follows the list
-                self._lub_work = make_work(lub.method, lub.grid, second.shape[0])
+                self._lub_work = make_work(lub.method, lub.grid, source.shape[0])
             return
-        new = make_work(lub.method, lub.grid, second.shape[0])
-        inherit_pair_store(work, old_start, old_second, new, start, second)
+        new = make_work(lub.method, lub.grid, source.shape[0])
+        inherit_pair_store(work, new, source)
         self._lub_work = new
 
     def _refresh_masses(self):
@@ -675,9 +675,10 @@ class Simulation:
         if w.on:
             self._wall_members()
             start, first, second = wall_logic.drop_pairs(start, first, second, w.member)
-        shear, normal, sliding = neighbors.inherit_history(
-            c.start, c.second, c.shear_force, c.normal_force, c.sliding, start, second)
-        self._lubrication_inherit(c.start, c.second, start, second)
+        source = neighbors.pair_map(c.start, c.second, start, second)
+        shear, normal, sliding = neighbors.inherit_history(source, c.shear_force,
+                                                           c.normal_force, c.sliding)
+        self._lubrication_inherit(source)
         c.start, c.first, c.second = start, first, second
         c.shear_force, c.normal_force, c.sliding = shear, normal, sliding
         c.drift = np.zeros((s.count, 3))
