@@ -10,7 +10,6 @@ caches).  Compacted scenes are kept in bench/results/ so a second run skips comp
 from __future__ import annotations
 
 import copy
-import math
 import os
 import subprocess
 import sys

@@ -1,7 +1,6 @@
 """Head-on binary collision against the linear spring-dashpot solution."""
 import math
 
-import numpy as np
 import pytest
 
 from trubal.engine.simulation import Simulation

@@ -2,7 +2,6 @@
 PRObe, Fix, Zero, RESet, GRAvity, 2-D, WALL, Window, Plot, CReat, Iset/Rset, Cycle RING."""
 import io
 import math
-import os
 from pathlib import Path
 
 import numpy as np

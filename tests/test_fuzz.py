@@ -9,9 +9,7 @@ The corpus of hand-written bad decks in tests/bad_decks/ (``*.dat`` with ``*.exp
 fragments) is run here too, through ``run_deck``.
 """
 import io
-import math
 import os
-import tempfile
 from pathlib import Path
 
 import pytest

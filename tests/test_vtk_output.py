@@ -94,7 +94,7 @@ def test_contact_across_the_boundary_goes_to_the_image():
     s.cycle(1)
     start, end, idx = contact_lines(s)
     assert idx.size == 1
-    i, j = s.scene.contacts.first[idx[0]], s.scene.contacts.second[idx[0]]
+    i = s.scene.contacts.first[idx[0]]
     np.testing.assert_allclose(start[0], s.scene.spheres.position[i])
     assert np.linalg.norm(end[0] - start[0]) < 10.0
     assert end[0][0] < 0.0 or end[0][0] > 50.0

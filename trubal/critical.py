@@ -10,7 +10,6 @@ angle comes from M = q/p: sin(phi) = 3M / (6 + M).
 from __future__ import annotations
 
 import csv
-import math
 
 import numpy as np
 

@@ -210,7 +210,6 @@ def partitions(sim, m) -> str:
     """Stress carried by parts of the contact network: sliding / sticking and strong / weak
     (normal force above / below the mean)."""
     c = sim.scene.contacts
-    s = sim.scene.spheres
     cell = sim.scene.cell
     rows = _contact_rows(sim)
     lines = ["--- stress partitions (tension positive) ---"]

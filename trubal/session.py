@@ -7,7 +7,6 @@ exist, Restart must come first) and writes the output.
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
 from dataclasses import dataclass

@@ -4,12 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from trubal.lubrication import (M_CLOSED, M_DIRECT, M_THESIS, ST_CAP,
+from trubal.lubrication import (M_CLOSED, M_DIRECT, ST_CAP,
                                 ST_INACTIVE, default_params, pair_force,
                                 solve_pair, work_size)
 from trubal.lubrication.closed_form import squeeze_force, squeeze_pressure
 from trubal.lubrication.constants import (CAV_NONE, CAV_POSTHOC,
-                                          CAV_PROJECTED, P_RIM_CX)
+                                          P_RIM_CX)
 
 GRIDS = (10, 20, 40, 80)
 

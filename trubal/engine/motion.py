@@ -8,7 +8,6 @@ Held (fixed) velocity components are not updated.  Gravity, when switched on, is
 forces before this kernel by the gravity module.
 """
 import numba as nb
-import numpy as np
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -16,11 +16,11 @@ from . import walls as wall_logic
 from .generate import place_spheres
 from .measure import contact_statistics, solid_volume
 from .servo import check_targets, pack_targets
-from .state import (N_TYPES, Cell, Contacts, Scene)
+from .state import (N_TYPES, Cell, Scene)
 from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_LINEAR, N_STATS,
                       STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
-                      STATUS_CELL, STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
+                      STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
                       STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001

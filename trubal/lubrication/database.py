@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit, prange
 
 from .constants import (CAV_PROJECTED, KIN_CONSISTENT, M_DIRECT, P_CAV,
-                        default_params, work_size)
+                        default_params)
 from .dbkernel import DB_HEADER, DB_VERSION, db_lookup
 from .reynolds import solve_field
 
