@@ -45,3 +45,17 @@ def random_assembly(n=60, width=40.0, seed=3, mu=0.3, rate=-0.2, cycles=1450, sh
     sim.cycle(cycles)
     sim.set_strain_rate(0.0, 0.0, 0.0, 0.0)
     return sim
+
+
+def small_deck(compaction=900, damping=True, log=False, servo=True):
+    """The 35-sphere sample many deck tests start from: two sizes, compacted at a constant
+    strain rate for `compaction` cycles, then (servo) the rates zeroed and a servo gain set."""
+    lines = ["start 60 60 60 27 40 0" + (" log" if log else ""), "rad 4 1", "rad 6 2",
+             "gen 10 2 1", "gen 25 1 1", "no 1e8 1 1", "sh 1e8 1 1", "fric 0.3 1 1",
+             "dens 1000 1", "dens 1000 2"]
+    if damping:
+        lines.append("damp .5 .25 0 0")
+    lines += ["frac 0.1", "grid -0.1 -0.1 -0.1 0 0 0", f"c {compaction}"]
+    if servo:
+        lines += ["grid 0 0 0 0 0 0", "gain 2e-8 1e-2"]
+    return "\n".join(lines) + "\n"

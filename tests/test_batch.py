@@ -8,25 +8,9 @@ import pytest
 from trubal.batch import EXIT_ERROR, run_deck
 from trubal.engine.simulation import Simulation
 from trubal.session import Options
+from helpers import small_deck
 
-SETUP = """start 60 60 60 27 40 0
-rad 4 1
-rad 6 2
-gen 10 2 1
-gen 25 1 1
-no 1e8 1 1
-sh 1e8 1 1
-fric 0.3 1 1
-dens 1000 1
-dens 1000 2
-damp .5 .25 0 0
-frac 0.1
-grid -0.1 -0.1 -0.1 0 0 0
-c 900
-grid 0 0 0 0 0 0
-gain 2e-8 1e-2
-c 300 s0=-2e5
-"""
+SETUP = small_deck() + "c 300 s0=-2e5\n"
 
 
 def deck(tmp_path, name, text):

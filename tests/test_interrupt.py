@@ -14,24 +14,9 @@ import pytest
 from trubal.batch import EXIT_INTERRUPTED, run_deck
 from trubal.engine.simulation import Simulation
 from trubal.session import Options
+from helpers import small_deck
 
-SETUP = """start 60 60 60 27 40 0
-rad 4 1
-rad 6 2
-gen 10 2 1
-gen 25 1 1
-no 1e8 1 1
-sh 1e8 1 1
-fric 0.3 1 1
-dens 1000 1
-dens 1000 2
-damp .5 .25 0 0
-frac 0.1
-grid -0.1 -0.1 -0.1 0 0 0
-c 900
-grid 0 0 0 0 0 0
-gain 2e-8 1e-2
-"""
+SETUP = small_deck()
 LONG = "c 100000000 s0=-2e5\nsave never.sav\n"
 EVERY = 50
 

@@ -8,6 +8,7 @@ from trubal.batch import run_deck
 from trubal.engine.simulation import EngineError, Simulation
 from trubal.lubrication import squeeze_force
 from trubal.session import Options, Session, SessionError
+from helpers import small_deck
 
 R, RHO, KN = 10.0, 1.0, 1e6
 
@@ -120,23 +121,7 @@ def test_validation():
     assert (lub.viscosity, lub.method, lub.grid, lub.hmin, lub.hmax) == (0.5, 0, 8, 0.05, 0.8)
 
 
-SETUP = """start 60 60 60 27 40 0
-rad 4 1
-rad 6 2
-gen 10 2 1
-gen 25 1 1
-no 1e8 1 1
-sh 1e8 1 1
-fric 0.3 1 1
-dens 1000 1
-dens 1000 2
-damp .5 .25 0 0
-frac 0.1
-grid -0.1 -0.1 -0.1 0 0 0
-c 600
-grid 0 0 0 0 0 0
-gain 2e-8 1e-2
-"""
+SETUP = small_deck(compaction=600)
 
 
 def run(tmp_path, name, text):

@@ -3,21 +3,9 @@ import io
 
 from trubal.batch import run_deck
 from trubal.session import Options
+from helpers import small_deck
 
-DECK = """start 60 60 60 27 40 0 log
-rad 4 1
-rad 6 2
-gen 10 2 1
-gen 25 1 1
-no 1e8 1 1
-sh 1e8 1 1
-fric 0.3 1 1
-dens 1000 1
-dens 1000 2
-frac 0.1
-grid -0.1 -0.1 -0.1 0 0 0
-c 900
-pr i s b c ch e m p
+DECK = small_deck(log=True, damping=False, servo=False) + """pr i s b c ch e m p
 log off
 pr g
 c 10
