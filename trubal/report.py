@@ -43,9 +43,11 @@ def info(sim, m) -> str:
         f"kinetic energy {m['kinetic_energy']:.5e}   unbalanced force ratio "
         f"{m['unbalanced_force']:.4e}",
         f"  servo gain {sc.servo.gain:g}  edmax {sc.servo.max_strain_rate:g}  mode "
-        f"{sc.servo.mode}   damping {sc.damping.critical_fraction:g} at {sc.damping.frequency:g}"
-        f" (mass {'off' if sc.damping.mass_off else 'on'}, stiffness "
-        f"{'off' if sc.damping.stiffness_off else 'on'})",
+        f"{sc.servo.mode}   damping " + (
+            f"{sc.damping.critical_fraction:g} at {sc.damping.frequency:g} (mass "
+            f"{'off' if sc.damping.mass_off else 'on'}, stiffness "
+            f"{'off' if sc.damping.stiffness_off else 'on'})"
+            if sc.damping.mass_coefficient or sc.damping.stiffness_coefficient else "none"),
     ]
     lub = sc.lubrication
     if lub.on:
