@@ -88,20 +88,22 @@ def _grad_h(x, y, rstar, ac):
     return x / rstar, y / rstar
 
 
+@njit(cache=True, inline="always")
+def _fields(n):
+    """Layout of the stencil in work: nodes per side, nodes, and the offsets of the fields
+    p (pressure), the E, W, N, S coefficients, the diagonal D and the right-hand side B."""
+    m = n + 1
+    nn = m * m
+    oP = W_HEADER
+    return m, nn, oP, oP + nn, oP + 2 * nn, oP + 3 * nn, oP + 4 * nn, oP + 5 * nn, oP + 6 * nn
+
+
 @njit(cache=True)
 def _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w, ux, uy,
               wx1, wy1, wx2, wy2, eta, kin, rim, work):
     """Fill the stencil fields in work; return the number of unknowns and
     |B|_2.  Equation at node P:  D p_P - sum C_nb p_nb = B."""
-    m = n + 1
-    nn = m * m
-    oP = W_HEADER
-    oE = oP + nn
-    oW = oE + nn
-    oN = oW + nn
-    oS = oN + nn
-    oD = oS + nn
-    oB = oD + nn
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
     dx = 2.0 * r0 / n
     rr0 = r0 * r0
     inside_lim = rr0 * (1.0 - 1e-12)
@@ -241,15 +243,7 @@ def _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB):
 
 @njit(cache=True)
 def _residual(work, n, project):
-    m = n + 1
-    nn = m * m
-    oP = W_HEADER
-    oE = oP + nn
-    oW = oE + nn
-    oN = oW + nn
-    oS = oN + nn
-    oD = oS + nn
-    oB = oD + nn
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
     acc = 0.0
     for k in range(nn):
         d = work[oD + k]
@@ -269,15 +263,7 @@ def _rescale_start(work, n):
     product).  Between steps a pair's state changes mostly in the size of its velocities, and
     the cavitating solution is homogeneous of degree one in them, so the rescaled previous
     field is a much better start than the field itself."""
-    m = n + 1
-    nn = m * m
-    oP = W_HEADER
-    oE = oP + nn
-    oW = oE + nn
-    oN = oW + nn
-    oS = oN + nn
-    oD = oS + nn
-    oB = oD + nn
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
     num = 0.0
     den = 0.0
     for k in range(nn):
@@ -314,15 +300,7 @@ def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
     Each sweep accumulates the size of its own updates, D (p_new - p_old)/omega, a cheap
     estimate of the residual; only when that estimate is below tol is the true residual
     computed (one matrix product), and the solve stops when the true one is below tol too."""
-    m = n + 1
-    nn = m * m
-    oP = W_HEADER
-    oE = oP + nn
-    oW = oE + nn
-    oN = oW + nn
-    oS = oN + nn
-    oD = oS + nn
-    oB = oD + nn
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
     it = 0
     res = _residual(work, n, project) / bnorm
     inv_om = 1.0 / omega
@@ -354,15 +332,7 @@ def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
 @njit(cache=True)
 def _solve_thesis_gs(work, n, tol_change, max_iter):
     """Lexicographic Gauss-Seidel, stop when max |dp| < tol_change."""
-    m = n + 1
-    nn = m * m
-    oP = W_HEADER
-    oE = oP + nn
-    oW = oE + nn
-    oN = oW + nn
-    oS = oN + nn
-    oD = oS + nn
-    oB = oD + nn
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
     it = 0
     while it < max_iter:
         change = 0.0
