@@ -239,3 +239,47 @@ def test_inactive_and_bad_input():
     r = pair_force(M_CLOSED, 10., 10., 0.5, -1., 0., 0., 0., 0., 0., 0., 1.,
                    20, default_params(), np.zeros(1))
     assert r[0] == pytest.approx(654.4985, rel=1e-6)
+
+
+@pytest.mark.parametrize("n", [8, 20, 33])
+@pytest.mark.parametrize("r1,r2,h0", [(10., 10., 0.5), (10., 15., 0.12), (15., 10., -0.4),
+                                      (15., 15., 1.0)])
+def test_shared_grid_geometry_gives_the_node_by_node_stencil(n, r1, r2, h0):
+    """The engine's fast assembly (one grid geometry on the unit disc, scaled by r0) and the
+    general one (arms and faces worked out per node) are two constructions of the same
+    equations: every coefficient, right-hand side and quadrature result agrees to rounding."""
+    from trubal.lubrication import reynolds as R
+    from trubal.lubrication.closed_form import film_geometry
+    from trubal.lubrication.constants import KIN_CONSISTENT
+    rstar, r0, ac = film_geometry(r1, r2, h0, 0.1)
+    ux, uy, wx1, wy1, wx2, wy2, w = 3e-3, -2e-3, 1e-3, -4e-3, 2e-3, 5e-4, -0.02
+    general = np.zeros(work_size(n))
+    R._assemble(M_DIRECT, n, r0, rstar, ac, h0, 0.1, r1, r2, w, ux, uy, wx1, wy1, wx2, wy2,
+                1.7, KIN_CONSISTENT, np.zeros(4), general)
+    usx, usy = R._usum(0.0, 0.0, KIN_CONSISTENT, r1, r2, ux, uy, wx1, wy1, wx2, wy2)
+    scaled = np.zeros(work_size(n))
+    R._assemble_scaled(n, r0, rstar, ac, h0, 0.1, usx, usy, w, 1.7, scaled)
+    nn = (n + 1) ** 2
+    a, b = general[4 + nn:4 + 7 * nn], scaled[4 + nn:4 + 7 * nn]
+    assert np.count_nonzero(a) > 2 * nn
+    np.testing.assert_allclose(b, a, rtol=1e-11, atol=1e-13 * np.abs(a).max())
+    field = np.random.default_rng(n).normal(size=nn)
+    general[4:4 + nn] = field
+    scaled[4:4 + nn] = field
+    np.testing.assert_allclose(R._integrate_scaled(scaled, n, r0, ac, True),
+                               R._integrate(general, n, r0, ac, rstar, M_DIRECT, True, False),
+                               rtol=1e-11, atol=1e-11 * r0 * r0)
+
+
+def test_thesis_scheme_divergence_is_reported_not_nan():
+    """On a coarse grid next to a flattened contact the thesis's non-conservative scheme can
+    diverge (a negative coefficient): the solve is counted as not converged and the pair gets
+    the closed-form squeeze force of its film, never a non-finite force."""
+    from trubal.lubrication.constants import M_THESIS
+    state = (10.0, 15.0, -0.0778, -0.0057, -4e-4, 9.2e-3, -3.7e-3, -2e-3, -1e-2, -1.6e-3)
+    fz, fx, fy, it, res, st = pair_force(M_THESIS, *state, 1.0, 8, default_params(),
+                                         np.zeros(work_size(8)))
+    assert st & ST_CAP
+    assert not math.isfinite(res)
+    assert fz == pytest.approx(squeeze_force(10.0, 15.0, -0.0778, -0.0057, 1.0, 0.1, 1.0, True))
+    assert math.isfinite(fx) and math.isfinite(fy)

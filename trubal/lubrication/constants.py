@@ -72,15 +72,18 @@ ST_BAD_INPUT = 8
 
 # --- work array layout (direct and thesis methods) --------------------------
 # work[0] = grid n of the stored field, work[1] = disc radius r0 of the stored
-# field, work[2] = 1 when the stored field is valid, work[3] unused,
-# then (n+1)^2 pressures, then scratch for 7 coefficient fields.
+# field, work[2] = 1 when the stored field is valid, work[3] = grid n of the
+# geometry fields (0: not built yet), then (n+1)^2 pressures, scratch for 7
+# coefficient fields, then W_GEOMETRY fields of the grid's geometry in units of
+# r0 (the same for every pair: built once per work array, reynolds._geometry).
 W_HEADER = 4
 W_FIELDS = 8
+W_GEOMETRY = 15
 
 
 def work_size(n):
     """Length of the float64 ``work`` array needed for an n x n grid."""
-    return W_HEADER + W_FIELDS * (n + 1) * (n + 1)
+    return W_HEADER + (W_FIELDS + W_GEOMETRY) * (n + 1) * (n + 1)
 
 
 def default_params(hmin=0.1, hmax=1.0, tol=1e-8, max_iter=20000, omega=0.0,

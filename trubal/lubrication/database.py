@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
-from .constants import (CAV_PROJECTED, KIN_CONSISTENT, M_DIRECT, P_CAV,
+from .constants import (CAV_PROJECTED, KIN_CONSISTENT, M_DIRECT, P_CAV, W_FIELDS, W_GEOMETRY, W_HEADER,
                         default_params)
 from .dbkernel import DB_HEADER, DB_VERSION, db_lookup
 from .reynolds import solve_field
@@ -73,7 +73,7 @@ def _build_kernel(hs, ws, txs, tys, radius, eta, grid, scheme, params):
     out = np.zeros(total)
     iters = np.zeros(total, dtype=np.int64)
     stat = np.zeros(total, dtype=np.int64)
-    lw = 4 + 8 * (grid + 1) * (grid + 1)
+    lw = W_HEADER + (W_FIELDS + W_GEOMETRY) * (grid + 1) * (grid + 1)
     for q in prange(total):
         iy = q % ny
         r = q // ny

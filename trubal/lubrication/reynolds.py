@@ -37,7 +37,8 @@ from .constants import (CAV_AUTO, CAV_NONE, CAV_POSTHOC, CAV_PROJECTED,
                         P_RIM_C0, P_RIM_C2, P_RIM_CX, P_RIM_CY,
                         P_THESIS_COSPHI, P_THESIS_TOL, P_TOL, P_WARM,
                         ST_BAD_INPUT, ST_CAP, ST_INACTIVE, ST_OK, W_FIELDS,
-                        W_HEADER, default_params, work_size, METHOD_NAMES)
+                        W_GEOMETRY, W_HEADER, KIN_CONSISTENT, default_params,
+                        work_size, METHOD_NAMES)
 from .dbkernel import db_lookup
 
 
@@ -98,11 +99,205 @@ def _fields(n):
     return m, nn, oP, oP + nn, oP + 2 * nn, oP + 3 * nn, oP + 4 * nn, oP + 5 * nn, oP + 6 * nn
 
 
+# the grid's geometry on the unit disc (field index after the W_FIELDS scratch fields); a pair
+# with disc radius r0 sees every length times r0
+G_RR = 0     # 4 fields: squared distance from the centre of the E, W, N, S face centres
+G_G = 4      # 4 fields: 1 / (arm x cell width) of the E, W, N, S faces; 0 off the disc
+G_MASK = 8   # 4 fields: 1 where the E, W, N, S neighbour is an unknown, 0 where it is the rim
+G_IM = 12    # 2 fields: 1 / cell width in x and in y
+G_WZ = 14    # quadrature weight of each node: fz = r0^2 sum WZ p
+
+
+@njit(cache=True, inline="always")
+def _arms(x, y, dx, rr0, lim):
+    """Arms from node (x, y) to its E, W, N, S neighbours or to the circle rr0 (Shortley-Weller),
+    and whether each neighbour lies on or beyond the rim."""
+    xe = x + dx
+    ge = xe * xe + y * y >= lim
+    aE = math.sqrt(rr0 - y * y) - x if ge else dx
+    xw = x - dx
+    gw = xw * xw + y * y >= lim
+    aW = x + math.sqrt(rr0 - y * y) if gw else dx
+    yn = y + dx
+    gn = x * x + yn * yn >= lim
+    aN = math.sqrt(rr0 - x * x) - y if gn else dx
+    ys = y - dx
+    gs = x * x + ys * ys >= lim
+    aS = y + math.sqrt(rr0 - x * x) if gs else dx
+    tiny = 1e-9 * dx
+    return (max(aE, tiny), max(aW, tiny), max(aN, tiny), max(aS, tiny), ge, gw, gn, gs)
+
+
+@njit(cache=True)
+def _geometry(work, n):
+    """Fill the geometry fields of the n x n grid once per work array (work[3] = n when done)
+    and return their offset.  The conservative scheme's arms to the rim, face positions and
+    quadrature weights all scale with r0, so every pair shares them."""
+    m = n + 1
+    nn = m * m
+    og = W_HEADER + W_FIELDS * nn
+    if work[3] == n:
+        return og
+    for k in range(W_GEOMETRY * nn):
+        work[og + k] = 0.0
+    dx = 2.0 / n
+    lim = 1.0 - 1e-12
+    for i in range(m):
+        y = -1.0 + i * dx
+        for j in range(m):
+            x = -1.0 + j * dx
+            if x * x + y * y >= lim:
+                continue
+            k = og + i * m + j
+            aE, aW, aN, aS, ge, gw, gn, gs = _arms(x, y, dx, 1.0, lim)
+            mx = 0.5 * (aE + aW)
+            my = 0.5 * (aN + aS)
+            xe = x + 0.5 * aE
+            xw = x - 0.5 * aW
+            yn = y + 0.5 * aN
+            ys = y - 0.5 * aS
+            work[k + (G_RR + 0) * nn] = xe * xe + y * y
+            work[k + (G_RR + 1) * nn] = xw * xw + y * y
+            work[k + (G_RR + 2) * nn] = x * x + yn * yn
+            work[k + (G_RR + 3) * nn] = x * x + ys * ys
+            work[k + (G_G + 0) * nn] = 1.0 / (aE * mx)
+            work[k + (G_G + 1) * nn] = 1.0 / (aW * mx)
+            work[k + (G_G + 2) * nn] = 1.0 / (aN * my)
+            work[k + (G_G + 3) * nn] = 1.0 / (aS * my)
+            work[k + (G_MASK + 0) * nn] = 0.0 if ge else 1.0
+            work[k + (G_MASK + 1) * nn] = 0.0 if gw else 1.0
+            work[k + (G_MASK + 2) * nn] = 0.0 if gn else 1.0
+            work[k + (G_MASK + 3) * nn] = 0.0 if gs else 1.0
+            work[k + G_IM * nn] = 1.0 / mx
+            work[k + (G_IM + 1) * nn] = 1.0 / my
+    # quadrature: the tensor trapezoid with exact end pieces to the circle, averaged over the
+    # two orderings (rows first, columns first), as weights per node
+    ow = og + G_WZ * nn
+    for order in range(2):
+        for i in range(m):
+            a = -1.0 + i * dx
+            if a * a >= lim:
+                continue
+            al = a - dx
+            au = a + dx
+            below = al if al * al < lim else -1.0
+            above = au if au * au < lim else 1.0
+            wa = 0.25 * (above - below)
+            c = math.sqrt(1.0 - a * a)
+            for j in range(m):
+                b = -1.0 + j * dx
+                if a * a + b * b >= lim:
+                    continue
+                bl = b - dx
+                br = b + dx
+                left = bl if bl * bl + a * a < lim else -c
+                right = br if br * br + a * a < lim else c
+                node = i * m + j if order == 0 else j * m + i
+                work[ow + node] += wa * 0.5 * (right - left)
+    work[3] = n
+    return og
+
+
+@njit(cache=True)
+def _assemble_scaled(n, r0, rstar, ac, h0, hmin, usx, usy, w, eta, work):
+    """The conservative scheme's stencil for uniform entrainment velocity (usx, usy) from the
+    shared geometry fields: the same equations as _assemble, without the per-node arms, square
+    roots and divisions.  Returns (unknowns, |B|_2); the stencil is stored normalised."""
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
+    og = _geometry(work, n)
+    E = work[oE:oE + nn]
+    W = work[oW:oW + nn]
+    N = work[oN:oN + nn]
+    S = work[oS:oS + nn]
+    D = work[oD:oD + nn]
+    B = work[oB:oB + nn]
+    geo = work[og:og + W_GEOMETRY * nn]
+    inv_r02 = 1.0 / (r0 * r0)
+    half = 0.5 * r0 * r0 / rstar      # film h = h0 + half * (scaled rr)
+    flat = ac > 0.0
+    a2 = ac * ac * inv_r02
+    base = hmin if flat else h0
+    e6 = 6.0 * eta / r0
+    src = 12.0 * eta * w
+    nunk = 0
+    bnorm = 0.0
+    for k in range(nn):
+        gE = geo[G_G * nn + k]
+        if gE == 0.0:
+            E[k] = 0.0
+            W[k] = 0.0
+            N[k] = 0.0
+            S[k] = 0.0
+            D[k] = 0.0
+            B[k] = 0.0
+            continue
+        nunk += 1
+        rE = geo[G_RR * nn + k]
+        rW = geo[(G_RR + 1) * nn + k]
+        rN = geo[(G_RR + 2) * nn + k]
+        rS = geo[(G_RR + 3) * nn + k]
+        if flat:
+            rE = max(rE - a2, 0.0)
+            rW = max(rW - a2, 0.0)
+            rN = max(rN - a2, 0.0)
+            rS = max(rS - a2, 0.0)
+        he = base + half * rE
+        hw = base + half * rW
+        hn = base + half * rN
+        hs = base + half * rS
+        cE = he * he * he * gE * inv_r02
+        cW = hw * hw * hw * geo[(G_G + 1) * nn + k] * inv_r02
+        cN = hn * hn * hn * geo[(G_G + 2) * nn + k] * inv_r02
+        cS = hs * hs * hs * geo[(G_G + 3) * nn + k] * inv_r02
+        d = cE + cW + cN + cS
+        b = -(e6 * (usx * (he - hw) * geo[G_IM * nn + k]
+                    + usy * (hn - hs) * geo[(G_IM + 1) * nn + k]) + src)
+        inv = 1.0 / d
+        E[k] = cE * geo[G_MASK * nn + k] * inv
+        W[k] = cW * geo[(G_MASK + 1) * nn + k] * inv
+        N[k] = cN * geo[(G_MASK + 2) * nn + k] * inv
+        S[k] = cS * geo[(G_MASK + 3) * nn + k] * inv
+        D[k] = d
+        B[k] = b * inv
+        bnorm += b * b
+    return nunk, math.sqrt(bnorm)
+
+
+@njit(cache=True)
+def _integrate_scaled(work, n, r0, ac, clip):
+    """(fz, fx, fy) from the shared quadrature weights (the conservative rule of _integrate)."""
+    m, nn, oP = n + 1, (n + 1) * (n + 1), W_HEADER
+    ow = W_HEADER + (W_FIELDS + G_WZ) * nn
+    r02 = r0 * r0
+    a2 = ac * ac / r02
+    dx = 2.0 / n
+    fz = 0.0
+    fx = 0.0
+    fy = 0.0
+    for i in range(m):
+        y = -1.0 + i * dx
+        for j in range(m):
+            wk = work[ow + i * m + j]
+            if wk == 0.0:
+                continue
+            p = work[oP + i * m + j]
+            if clip and p < 0.0:
+                p = 0.0
+            f = wk * p
+            fz += f
+            x = -1.0 + j * dx
+            if not (ac > 0.0 and x * x + y * y <= a2):
+                fx -= f * x
+                fy -= f * y
+    return r02 * fz, r02 * fx, r02 * fy
+
+
 @njit(cache=True)
 def _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w, ux, uy,
               wx1, wy1, wx2, wy2, eta, kin, rim, work):
     """Fill the stencil fields in work; return the number of unknowns and
-    |B|_2.  Equation at node P:  D p_P - sum C_nb p_nb = B."""
+    |B|_2.  Equation at node P:  D p_P - sum C_nb p_nb = B, stored normalised:
+    the fields hold D and C_nb / D, B / D (zero off the disc)."""
     m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
     dx = 2.0 * r0 / n
     rr0 = r0 * r0
@@ -123,27 +318,7 @@ def _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w, ux, uy,
                 work[oD + k] = 0.0
                 continue
             nunk += 1
-            # arms to the four neighbours or to the circle
-            xe = x + dx
-            ge = xe * xe + y * y >= inside_lim
-            aE = math.sqrt(rr0 - y * y) - x if ge else dx
-            xw = x - dx
-            gw = xw * xw + y * y >= inside_lim
-            aW = x + math.sqrt(rr0 - y * y) if gw else dx
-            yn = y + dx
-            gn = x * x + yn * yn >= inside_lim
-            aN = math.sqrt(rr0 - x * x) - y if gn else dx
-            ys = y - dx
-            gs = x * x + ys * ys >= inside_lim
-            aS = y + math.sqrt(rr0 - x * x) if gs else dx
-            if aE < 1e-9 * dx:
-                aE = 1e-9 * dx
-            if aW < 1e-9 * dx:
-                aW = 1e-9 * dx
-            if aN < 1e-9 * dx:
-                aN = 1e-9 * dx
-            if aS < 1e-9 * dx:
-                aS = 1e-9 * dx
+            aE, aW, aN, aS, ge, gw, gn, gs = _arms(x, y, dx, rr0, inside_lim)
             mx = 0.5 * (aE + aW)
             my = 0.5 * (aN + aS)
             if scheme == M_DIRECT:
@@ -217,41 +392,49 @@ def _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w, ux, uy,
                     b += cS * (c0 + (c2 + cxr * x + cyr * yb) / (hb * hb))
             else:
                 work[oS + k] = cS
-            work[oD + k] = cE + cW + cN + cS
-            work[oB + k] = b
+            # stored normalised by the diagonal (what the sweeps use)
+            d = cE + cW + cN + cS
+            inv = 1.0 / d
+            work[oE + k] *= inv
+            work[oW + k] *= inv
+            work[oN + k] *= inv
+            work[oS + k] *= inv
+            work[oD + k] = d
+            work[oB + k] = b * inv
             bnorm += b * b
     return nunk, math.sqrt(bnorm)
 
 
 @njit(cache=True, inline="always")
 def _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB):
-    s = work[oB + k]
-    ce = work[oE + k]
-    if ce != 0.0:
-        s += ce * work[oP + k + 1]
-    cw = work[oW + k]
-    if cw != 0.0:
-        s += cw * work[oP + k - 1]
-    cn = work[oN + k]
-    if cn != 0.0:
-        s += cn * work[oP + k + m]
-    cs = work[oS + k]
-    if cs != 0.0:
-        s += cs * work[oP + k - m]
-    return s / work[oD + k]
+    """The Gauss-Seidel value at an unknown node k (neighbours beyond the rim have C = 0, and
+    an unknown's four neighbours are always inside the square)."""
+    return (work[oB + k] + work[oE + k] * work[oP + k + 1] + work[oW + k] * work[oP + k - 1]
+            + work[oN + k] * work[oP + k + m] + work[oS + k] * work[oP + k - m])
 
 
 @njit(cache=True)
 def _residual(work, n, project):
+    """|L p - B|_2 over the unknowns, with the constraint p >= 0 where it is active."""
     m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
+    P = work[oP:oP + nn]
+    E = work[oE:oE + nn]
+    W = work[oW:oW + nn]
+    N = work[oN:oN + nn]
+    S = work[oS:oS + nn]
+    D = work[oD:oD + nn]
+    B = work[oB:oB + nn]
+    one = np.uint64(1)
+    um = np.uint64(m)
     acc = 0.0
-    for k in range(nn):
-        d = work[oD + k]
+    for q in range(m + 1, nn - m - 1):      # unknowns are never on the square's edge
+        k = np.uint64(q)
+        d = D[k]
         if d == 0.0:
             continue
-        r = d * (_gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
-                 - work[oP + k])
-        if project and work[oP + k] <= 0.0 and r < 0.0:
+        g = B[k] + E[k] * P[k + one] + W[k] * P[k - one] + N[k] * P[k + um] + S[k] * P[k - um]
+        r = d * (g - P[k])
+        if project and P[k] <= 0.0 and r < 0.0:
             r = 0.0      # active constraint p = 0 with L p - B >= 0
         acc += r * r
     return math.sqrt(acc)
@@ -270,20 +453,10 @@ def _rescale_start(work, n):
         d = work[oD + k]
         if d == 0.0:
             continue
-        lp = d * work[oP + k]
-        ce = work[oE + k]
-        if ce != 0.0:
-            lp -= ce * work[oP + k + 1]
-        cw = work[oW + k]
-        if cw != 0.0:
-            lp -= cw * work[oP + k - 1]
-        cn = work[oN + k]
-        if cn != 0.0:
-            lp -= cn * work[oP + k + m]
-        cs = work[oS + k]
-        if cs != 0.0:
-            lp -= cs * work[oP + k - m]
-        num += lp * work[oB + k]
+        # L p = D p - sum C p = D (p - (g - B/D))
+        lp = d * (work[oP + k] - _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
+                  + work[oB + k])
+        num += lp * d * work[oB + k]
         den += lp * lp
     if den > 0.0:
         lam = num / den
@@ -299,8 +472,28 @@ def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
 
     Each sweep accumulates the size of its own updates, D (p_new - p_old)/omega, a cheap
     estimate of the residual; only when that estimate is below tol is the true residual
-    computed (one matrix product), and the solve stops when the true one is below tol too."""
+    computed (one matrix product), and the solve stops when the true one is below tol too.
+    Each row's unknowns are one run of nodes (the disc is convex): the sweeps visit only those."""
     m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
+    lo = np.zeros(m, np.int64)
+    hi = np.zeros(m, np.int64)
+    for i in range(m):
+        for j in range(m):
+            if work[oD + i * m + j] != 0.0:
+                if hi[i] == 0:
+                    lo[i] = j
+                hi[i] = j + 1
+    P = work[oP:oP + nn]
+    E = work[oE:oE + nn]
+    W = work[oW:oW + nn]
+    N = work[oN:oN + nn]
+    S = work[oS:oS + nn]
+    D = work[oD:oD + nn]
+    B = work[oB:oB + nn]
+    # unsigned indices: numba then drops its negative-index test, which made the sweep 2.4x
+    # slower (an unknown's neighbours k +- 1, k +- m are always on the grid)
+    one = np.uint64(1)
+    um = np.uint64(m)
     it = 0
     res = _residual(work, n, project) / bnorm
     inv_om = 1.0 / omega
@@ -308,23 +501,21 @@ def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
         est = 0.0
         for colour in range(2):
             for i in range(m):
-                j0 = (i + colour) & 1
-                base = i * m
-                for j in range(j0, m, 2):
-                    k = base + j
-                    d = work[oD + k]
-                    if d == 0.0:
-                        continue
-                    g = _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB)
-                    old = work[oP + k]
+                j0 = lo[i] + ((i + lo[i] + colour) & 1)
+                start = np.uint64(i * m + j0)
+                for q in range((hi[i] - j0 + 1) // 2):
+                    k = start + np.uint64(2 * q)
+                    g = (B[k] + E[k] * P[k + one] + W[k] * P[k - one]
+                         + N[k] * P[k + um] + S[k] * P[k - um])
+                    old = P[k]
                     v = old + omega * (g - old)
-                    if project and v < 0.0:
-                        v = 0.0
-                    work[oP + k] = v
-                    r = d * (v - old) * inv_om
+                    if project:
+                        v = max(v, 0.0)
+                    P[k] = v
+                    r = D[k] * (v - old)
                     est += r * r
         it += 1
-        if math.sqrt(est) <= tol * bnorm or it >= max_iter:
+        if math.sqrt(est) * inv_om <= tol * bnorm or it >= max_iter:
             res = _residual(work, n, project) / bnorm
     return it, res
 
@@ -346,6 +537,10 @@ def _solve_thesis_gs(work, n, tol_change, max_iter):
             work[oP + k] = g
         it += 1
         if change < tol_change:
+            break
+        if not math.isfinite(change):
+            # the scheme is not diagonally dominant everywhere (its grad(h^3) term can turn a
+            # coefficient negative next to a flattened contact): on coarse grids it can diverge
             break
     return it, change
 
@@ -447,7 +642,7 @@ def solve_field(scheme, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, n,
     (row i = y index, column j = x index, x_j = -r0 + j*2r0/n).
     Returns (fz, fx, fy, iterations, residual, status).  For the thesis
     scheme 'residual' is the last max |dp| between sweeps."""
-    if n < 2 or work.shape[0] < W_HEADER + W_FIELDS * (n + 1) * (n + 1) \
+    if n < 2 or work.shape[0] < W_HEADER + (W_FIELDS + W_GEOMETRY) * (n + 1) * (n + 1) \
             or r1 <= 0.0 or r2 <= 0.0:
         return 0.0, 0.0, 0.0, 0, 0.0, ST_BAD_INPUT
     hmin = params[P_HMIN]
@@ -466,8 +661,17 @@ def solve_field(scheme, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, n,
     rim[1] = params[P_RIM_C2]
     rim[2] = params[P_RIM_CX]
     rim[3] = params[P_RIM_CY]
-    nunk, bnorm = _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w,
-                            ux, uy, wx1, wy1, wx2, wy2, eta, kin, rim, work)
+    cosphi = params[P_THESIS_COSPHI] != 0.0
+    # the engine's case (conservative scheme, uniform entrainment velocity, p = 0 on the rim)
+    # runs on the grid geometry shared by all pairs; the others build it node by node
+    scaled = (scheme == M_DIRECT and kin == KIN_CONSISTENT and not cosphi
+              and rim[0] == 0.0 and rim[1] == 0.0 and rim[2] == 0.0 and rim[3] == 0.0)
+    if scaled:
+        usx, usy = _usum(0.0, 0.0, kin, r1, r2, ux, uy, wx1, wy1, wx2, wy2)
+        nunk, bnorm = _assemble_scaled(n, r0, rstar, ac, h0, hmin, usx, usy, w, eta, work)
+    else:
+        nunk, bnorm = _assemble(scheme, n, r0, rstar, ac, h0, hmin, r1, r2, w,
+                                ux, uy, wx1, wy1, wx2, wy2, eta, kin, rim, work)
     m = n + 1
     nn = m * m
     oP = W_HEADER
@@ -507,11 +711,21 @@ def solve_field(scheme, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, n,
             status |= ST_CAP
     else:
         it, res = _solve_thesis_gs(work, n, params[P_THESIS_TOL], max_iter)
+        if not math.isfinite(res):
+            # diverged: counted as not converged, and the pair gets the exact squeeze force of
+            # its film instead of a non-finite one (the field is cleared for the next start)
+            for k in range(nn):
+                work[oP + k] = 0.0
+            work[2] = 0.0
+            fz = squeeze_force(r1, r2, h0, w, eta, hmin, hmax, cav != CAV_NONE)
+            return fz, 0.0, 0.0, it, res, status | ST_CAP
         if res >= params[P_THESIS_TOL]:
             status |= ST_CAP
     clip = cav != CAV_NONE
-    fz, fx, fy = _integrate(work, n, r0, ac, rstar, scheme, clip,
-                            params[P_THESIS_COSPHI] != 0.0)
+    if scaled:
+        fz, fx, fy = _integrate_scaled(work, n, r0, ac, clip)
+    else:
+        fz, fx, fy = _integrate(work, n, r0, ac, rstar, scheme, clip, cosphi)
     return fz, fx, fy, it, res, status
 
 
