@@ -202,9 +202,9 @@ _method_forces_serial = nb.njit(cache=True)(_method_forces.py_func)
 
 @nb.njit(cache=True)
 def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
-                     strain_rate, dt, eta, method, grid, params, work, lub_count,
+                     strain_rate, dt, eta, method, grid, params, work, lub_share,
                      force, stress_sum):
-    """Add the fluid forces of one step.
+    """Add the fluid forces of one step.  ``lub_share``: scratch of one float per sphere.
 
     Returns (active pairs, iteration-cap hits, out-of-table look-ups, implicit updates)."""
     hmax = params[P_HMAX]
@@ -219,13 +219,16 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
     else:
         _method_forces_serial(pos, vel, angvel, radius, first, second, lengths, shear_step,
                               strain_rate, eta, method, grid, params, work, fz_all, st_all, geo)
-    # phase 2 (serial, list order): lubricated pairs per sphere (for each pair's share of the
-    # spheres' mass), then the implicit update and the forces
-    lub_count[:] = 0
+    # phase 2 (serial, list order): each pair's share of its spheres' masses (from the number
+    # of lubricated pairs of each sphere this step), then the implicit update and the forces
+    share = lub_share
+    share[:] = 0.0
     for p in range(npairs):
         if st_all[p] >= 0:
-            lub_count[first[p]] += 1
-            lub_count[second[p]] += 1
+            share[first[p]] += 1.0
+            share[second[p]] += 1.0
+    for i in range(share.shape[0]):
+        share[i] = max(share[i], 1.0) / mass[i]
     n_active = 0
     n_cap = 0
     n_out = 0
@@ -233,8 +236,8 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
     n_force = 0
     fsum = 0.0
     fmax = 0.0
-    for a in range(9):
-        work[LW_STRESS + a] = 0.0
+    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
+    k_bound = 6.0 * np.pi * eta
     for p in range(npairs):
         st = st_all[p]
         if st < 0:
@@ -243,20 +246,28 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
         j = second[p]
         ri = radius[i]
         rj = radius[j]
-        nx, ny, nz = geo[p, 0], geo[p, 1], geo[p, 2]
-        dx, dy, dz = geo[p, 3], geo[p, 4], geo[p, 5]
         h0 = geo[p, 6]
-        w = geo[p, 7]
         fz = fz_all[p]
         n_active += 1
         if st & ST_CAP:
             n_cap += 1
         if st & ST_OUT_OF_TABLE:
             n_out += 1
-        m_share = 1.0 / (max(lub_count[i], 1) / mass[i] + max(lub_count[j], 1) / mass[j])
-        c = squeeze_coefficient(ri, rj, h0, eta, hmin)
-        if c * dt > IMPLICIT_ABOVE * m_share:
+        m_share = 1.0 / (share[i] + share[j])
+        # implicit where c dt > IMPLICIT_ABOVE m_share; on a spherical film c is at most
+        # 6 pi eta R*^2 / h0, which settles most pairs without the full coefficient
+        implicit = False
+        if h0 >= hmin:
+            rstar = ri * rj / (ri + rj)
+            if k_bound * rstar * rstar / h0 * dt > IMPLICIT_ABOVE * m_share:
+                implicit = squeeze_coefficient(ri, rj, h0, eta, hmin) * dt > \
+                    IMPLICIT_ABOVE * m_share
+        else:
+            implicit = squeeze_coefficient(ri, rj, h0, eta, hmin) * dt > IMPLICIT_ABOVE * m_share
+        nx, ny, nz = geo[p, 0], geo[p, 1], geo[p, 2]
+        if implicit:
             n_implicit += 1
+            w = geo[p, 7]
             a_other = ((force[j, 0] * nx + force[j, 1] * ny + force[j, 2] * nz) / mass[j]
                        - (force[i, 0] * nx + force[i, 1] * ny + force[i, 2] * nz) / mass[i])
             _h, w_new, f_avg = implicit_normal_gap_update(ri, rj, m_share, h0, w, a_other, dt,
@@ -282,6 +293,7 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
         fsum += f
         if f > fmax:
             fmax = f
+        dx, dy, dz = geo[p, 3], geo[p, 4], geo[p, 5]
         gx, gy, gz = f * nx, f * ny, f * nz
         force[j, 0] += gx
         force[j, 1] += gy
@@ -289,24 +301,33 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
         force[i, 0] -= gx
         force[i, 1] -= gy
         force[i, 2] -= gz
-        stress_sum[0, 0] += gx * dx
-        stress_sum[0, 1] += gx * dy
-        stress_sum[0, 2] += gx * dz
-        stress_sum[1, 0] += gy * dx
-        stress_sum[1, 1] += gy * dy
-        stress_sum[1, 2] += gy * dz
-        stress_sum[2, 0] += gz * dx
-        stress_sum[2, 1] += gz * dy
-        stress_sum[2, 2] += gz * dz
-        work[LW_STRESS + 0] += gx * dx
-        work[LW_STRESS + 1] += gx * dy
-        work[LW_STRESS + 2] += gx * dz
-        work[LW_STRESS + 3] += gy * dx
-        work[LW_STRESS + 4] += gy * dy
-        work[LW_STRESS + 5] += gy * dz
-        work[LW_STRESS + 6] += gz * dx
-        work[LW_STRESS + 7] += gz * dy
-        work[LW_STRESS + 8] += gz * dz
+        s00 += gx * dx
+        s01 += gx * dy
+        s02 += gx * dz
+        s10 += gy * dx
+        s11 += gy * dy
+        s12 += gy * dz
+        s20 += gz * dx
+        s21 += gz * dy
+        s22 += gz * dz
+    stress_sum[0, 0] += s00
+    stress_sum[0, 1] += s01
+    stress_sum[0, 2] += s02
+    stress_sum[1, 0] += s10
+    stress_sum[1, 1] += s11
+    stress_sum[1, 2] += s12
+    stress_sum[2, 0] += s20
+    stress_sum[2, 1] += s21
+    stress_sum[2, 2] += s22
+    work[LW_STRESS + 0] = s00
+    work[LW_STRESS + 1] = s01
+    work[LW_STRESS + 2] = s02
+    work[LW_STRESS + 3] = s10
+    work[LW_STRESS + 4] = s11
+    work[LW_STRESS + 5] = s12
+    work[LW_STRESS + 6] = s20
+    work[LW_STRESS + 7] = s21
+    work[LW_STRESS + 8] = s22
     work[LW_ACTIVE] = n_active
     work[LW_NFORCE] = n_force
     work[LW_FSUM] = fsum

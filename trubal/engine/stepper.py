@@ -74,7 +74,7 @@ def run_steps(max_steps, dt,
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
-    lub_count = np.zeros(n if lubrication is not None else 0, np.int64)
+    lub_share = np.zeros(n if lubrication is not None else 0)
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
@@ -108,7 +108,7 @@ def run_steps(max_steps, dt,
             n_l, n_cap, n_out, n_imp = lubrication_pass(
                 pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
                 strain_rate, dt, lub_eta, lub_method, lub_grid, lub_params, lub_work,
-                lub_count, force, stress_sum)
+                lub_share, force, stress_sum)
             stats[STAT_LUB_PAIRS] = n_l
             stats[STAT_LUB_CAP] += n_cap
             stats[STAT_LUB_OUT] += n_out

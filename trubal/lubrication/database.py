@@ -129,6 +129,10 @@ class Database:
             t[15] = s.hmin
             t[16] = s.grid
             t[17] = s.scheme
+            for a, (lo, hi), cnt in ((0, s.h_range, s.nh), (1, s.w_range, s.nw),
+                                     (2, s.tx_range, s.ntx), (3, s.ty_range, s.nty)):
+                t[18 + a] = (hi - lo) / (cnt - 1)
+                t[22 + a] = (cnt - 1) / (hi - lo)
             t[DB_HEADER:] = self.values.ravel()
             self._packed = t
         return self._packed

@@ -7,6 +7,7 @@ Packed layout (see :mod:`trubal.lubrication.database`):
     t[9], t[10]  theta_x range       t[11], t[12]  theta_y range
     t[13] reference radius (10)      t[14] reference viscosity (1)
     t[15] hmin used for the table    t[16] grid n   t[17] scheme code
+    t[18..21] node spacing along h0, w, theta_x, theta_y; t[22..25] their inverses
     t[DB_HEADER:] forces F[ih, iw, itx, ity] in C order.
 
 Table variables: gap h0, dh0/dt = w, and the rotation rates (theta_x,
@@ -23,13 +24,13 @@ from .constants import (P_DB_SCALING, P_HMAX, P_HMIN, ST_BAD_INPUT,
                         ST_INACTIVE, ST_OK, ST_OUT_OF_TABLE)
 
 DB_HEADER = 32
-DB_VERSION = 1.0
+DB_VERSION = 2.0      # layout of the packed array (not of the stored file)
 
 
 @njit(cache=True, inline="always")
-def _locate(v, lo, hi, cnt):
-    """Return (i1, i2, v1, v2, clamped) for the thesis interpolation: i1 is
-    the node nearest to v, i2 the other end of the bracketing interval."""
+def _locate(v, lo, hi, cnt, step, inv_step):
+    """Return (i1, i2, v1, signed inverse spacing from v1 towards v2, v, clamped) for the
+    thesis interpolation: i1 is the node nearest to v, i2 the other end of its interval."""
     clamped = False
     if v < lo:
         v = lo
@@ -37,18 +38,15 @@ def _locate(v, lo, hi, cnt):
     elif v > hi:
         v = hi
         clamped = True
-    step = (hi - lo) / (cnt - 1)
-    a = int(math.floor((v - lo) / step))
+    a = int(math.floor((v - lo) * inv_step))
     if a < 0:
         a = 0
     if a > cnt - 2:
         a = cnt - 2
-    b = a + 1
     va = lo + a * step
-    vb = lo + b * step
-    if v - va <= vb - v:
-        return a, b, va, vb, v, clamped
-    return b, a, vb, va, v, clamped
+    if v - va <= va + step - v:
+        return a, a + 1, va, inv_step, v, clamped
+    return a + 1, a, va + step, -inv_step, v, clamped
 
 
 @njit(cache=True)
@@ -59,10 +57,10 @@ def table_interp(t, h, w, tx, ty):
     nw = int(t[2])
     nx = int(t[3])
     ny = int(t[4])
-    h1, h2, hv1, hv2, h, c1 = _locate(h, t[5], t[6], nh)
-    w1, w2, wv1, wv2, w, c2 = _locate(w, t[7], t[8], nw)
-    x1, x2, xv1, xv2, tx, c3 = _locate(tx, t[9], t[10], nx)
-    y1, y2, yv1, yv2, ty, c4 = _locate(ty, t[11], t[12], ny)
+    h1, h2, hv1, ih, h, c1 = _locate(h, t[5], t[6], nh, t[18], t[22])
+    w1, w2, wv1, iw, w, c2 = _locate(w, t[7], t[8], nw, t[19], t[23])
+    x1, x2, xv1, ix, tx, c3 = _locate(tx, t[9], t[10], nx, t[20], t[24])
+    y1, y2, yv1, iy, ty, c4 = _locate(ty, t[11], t[12], ny, t[21], t[25])
     sh = nw * nx * ny
     sw = nx * ny
     sx = ny
@@ -72,10 +70,8 @@ def table_interp(t, h, w, tx, ty):
     fw = t[o + h1 * sh + w2 * sw + x1 * sx + y1]
     fx = t[o + h1 * sh + w1 * sw + x2 * sx + y1]
     fy = t[o + h1 * sh + w1 * sw + x1 * sx + y2]
-    f = f1 + (fh - f1) / (hv2 - hv1) * (h - hv1) \
-        + (fw - f1) / (wv2 - wv1) * (w - wv1) \
-        + (fx - f1) / (xv2 - xv1) * (tx - xv1) \
-        + (fy - f1) / (yv2 - yv1) * (ty - yv1)
+    f = f1 + (fh - f1) * ih * (h - hv1) + (fw - f1) * iw * (w - wv1) \
+        + (fx - f1) * ix * (tx - xv1) + (fy - f1) * iy * (ty - yv1)
     return f, c1 or c2 or c3 or c4
 
 
@@ -145,11 +141,23 @@ def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
         fz = squeeze_force(r1, r2, h0, w, eta, hmin, params[P_HMAX], True)
         return fz, ST_OUT_OF_TABLE
     if c_ratio == 0.0:
-        c_act = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
-        c_ref = squeeze_coefficient(rref, rref, hq, 1.0, hmin)
-        c_ratio = c_act / c_ref
+        if h0 >= hmin and hq >= hmin:
+            # both films spherical: c = 6 pi eta R*^2/h (d/(h+d))^2 with d = r0^2/(2 R*),
+            # and R*^2/h0 over R*_ref^2/hq is s, so the ratio needs no full coefficient
+            r0 = 0.25 * (r1 + r2)
+            da = r0 * r0 / (2.0 * rstar)
+            dr = 0.25 * rref
+            g = da * (hq + dr) / (dr * (h0 + da))
+            c_ratio = s * g * g
+        else:
+            c_act = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
+            c_ref = squeeze_coefficient(rref, rref, hq, 1.0, hmin)
+            c_ratio = c_act / c_ref
     lam = fit_velocities(t, w, tx, ty)
-    f, cl = table_interp(t, hq, w / lam, tx / lam, ty / lam)
+    if lam == 1.0:
+        f, cl = table_interp(t, hq, w, tx, ty)
+    else:
+        f, cl = table_interp(t, hq, w / lam, tx / lam, ty / lam)
     fz = eta / t[14] * c_ratio * lam * f
     st = ST_OK
     if cl:
