@@ -21,12 +21,13 @@ the number of lubricated pairs of each sphere this step (the same share rule as 
 stiffness-proportional dashpots): a lighter effective mass makes each pair's stopping impulse
 smaller, so the pairs together cannot reverse a sphere's approach either.
 
-Speed (docs/lubrication.md section 10): the method's force of every pair is computed first, in
-parallel (numba ``prange`` over fixed chunks of the pair list, each chunk with its own scratch),
-then a serial pass in list order does the implicit update and adds the forces to the spheres, so
-the result does not depend on the number of threads.  The direct method keeps each pair's
-pressure field in ``work`` and starts the next step's solve from it (a warm start); the fields
-follow the pairs across neighbour-list rebuilds (``inherit_pair_store``).
+Speed (docs/lubrication.md section 10): the method's force of every pair is computed first
+(phase 1: one loop per method, so that the cheap methods carry none of the solver's code; the
+direct and thesis solves run in parallel, ``prange`` over fixed chunks of the pair list, each
+chunk with its own scratch), then a serial pass in list order does the implicit update and adds
+the forces to the spheres, so the result does not depend on the number of threads.  The direct
+method keeps each pair's pressure field in ``work`` and starts the next step's solve from it (a
+warm start); the fields follow the pairs across neighbour-list rebuilds (``inherit_pair_store``).
 
 ``work`` (built by :func:`make_work`): a header of ``LW_HEADER`` floats (layout, and the
 measurements of the last step: fluid forces and their stress, read by
@@ -38,8 +39,10 @@ import numpy as np
 
 from ..lubrication.closed_form import (implicit_normal_gap_update, squeeze_coefficient,
                                        squeeze_force)
-from ..lubrication.constants import (M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS, P_HMAX, P_HMIN,
-                                     P_WARM, ST_CAP, ST_OUT_OF_TABLE, W_HEADER, work_size)
+from ..lubrication.constants import (CAV_NONE, M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS,
+                                     P_CAV, P_HMAX, P_HMIN, P_WARM, ST_CAP, ST_OK,
+                                     ST_OUT_OF_TABLE, W_HEADER, work_size)
+from ..lubrication.dbkernel import db_lookup
 from ..lubrication.reynolds import pair_force
 from .periodic import branch_vector
 
@@ -94,16 +97,129 @@ def inherit_pair_store(old, new, source):
     return kept
 
 
-@nb.njit(cache=True, parallel=True)
-def _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
-                   eta, method, grid, params, work, fz_out, st_out, geo):
-    """Phase 1 (parallel): the method's normal force of every pair within HMAX.
-    st_out[p] = -1 for a pair out of range; geo[p] = (nx, ny, nz, dx, dy, dz, h0, w, sweeps)."""
+@nb.njit(cache=True, inline="always")
+def _gap(pos, radius, i, j, lengths, shear_step, hmax):
+    """(within HMAX, branch vector (3), centre distance, surface gap) of a listed pair."""
+    dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
+    rr = radius[i] + radius[j]
+    d2 = dx * dx + dy * dy + dz * dz
+    reach = rr + hmax
+    if d2 > reach * reach:
+        return False, dx, dy, dz, 0.0, 0.0
+    dist = np.sqrt(d2)
+    h0 = dist - rr
+    return h0 <= hmax, dx, dy, dz, dist, h0
+
+
+@nb.njit(cache=True, inline="always")
+def _normal_rate(vel, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
+    """dh0/dt: the relative velocity of j's centre (affine field included) along n."""
+    vx = vel[j, 0] - vel[i, 0] + strain_rate[0] * dx + 2.0 * strain_rate[3] * dy
+    vy = vel[j, 1] - vel[i, 1] + strain_rate[1] * dy
+    vz = vel[j, 2] - vel[i, 2] + strain_rate[2] * dz
+    return vx * nx + vy * ny + vz * nz
+
+
+@nb.njit(cache=True, inline="always")
+def _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
+    """The pair's motion in its local frame (z = n, ex perpendicular to n, ey = n x ex):
+    (w, ux, uy, wx1, wy1, wx2, wy2), relative velocity of j's centre and both spin vectors."""
+    if abs(nx) < 0.9:
+        ax, ay, az = 1.0, 0.0, 0.0
+    else:
+        ax, ay, az = 0.0, 1.0, 0.0
+    an = ax * nx + ay * ny + az * nz
+    ex, ey, ez = ax - an * nx, ay - an * ny, az - an * nz
+    s = 1.0 / np.sqrt(ex * ex + ey * ey + ez * ez)
+    ex *= s
+    ey *= s
+    ez *= s
+    fx_, fy_, fz_ = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
+    vx = vel[j, 0] - vel[i, 0] + strain_rate[0] * dx + 2.0 * strain_rate[3] * dy
+    vy = vel[j, 1] - vel[i, 1] + strain_rate[1] * dy
+    vz = vel[j, 2] - vel[i, 2] + strain_rate[2] * dz
+    w = vx * nx + vy * ny + vz * nz
+    ux = vx * ex + vy * ey + vz * ez
+    uy = vx * fx_ + vy * fy_ + vz * fz_
+    wx1 = angvel[i, 0] * ex + angvel[i, 1] * ey + angvel[i, 2] * ez
+    wy1 = angvel[i, 0] * fx_ + angvel[i, 1] * fy_ + angvel[i, 2] * fz_
+    wx2 = angvel[j, 0] * ex + angvel[j, 1] * ey + angvel[j, 2] * ez
+    wy2 = angvel[j, 0] * fx_ + angvel[j, 1] * fy_ + angvel[j, 2] * fz_
+    return w, ux, uy, wx1, wy1, wx2, wy2
+
+
+@nb.njit(cache=True, inline="always")
+def _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, sweeps):
+    geo[p, 0] = nx
+    geo[p, 1] = ny
+    geo[p, 2] = nz
+    geo[p, 3] = dx
+    geo[p, 4] = dy
+    geo[p, 5] = dz
+    geo[p, 6] = h0
+    geo[p, 7] = w
+    geo[p, 8] = sweeps
+
+
+@nb.njit(cache=True)
+def _closed_forces(pos, vel, radius, first, second, lengths, shear_step, strain_rate, eta,
+                   params, fz_out, st_out, geo):
+    """Phase 1 of the closed-form method: only the approach speed matters."""
     hmax = params[P_HMAX]
-    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
-    gdot = 2.0 * strain_rate[3]
+    hmin = params[P_HMIN]
+    cavitation = int(params[P_CAV]) != CAV_NONE
+    for p in range(first.shape[0]):
+        i = first[p]
+        j = second[p]
+        st_out[p] = -1
+        fz_out[p] = 0.0
+        near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+        if not near:
+            continue
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        w = _normal_rate(vel, i, j, nx, ny, nz, dx, dy, dz, strain_rate)
+        fz_out[p] = squeeze_force(radius[i], radius[j], h0, w, eta, hmin, hmax, cavitation)
+        st_out[p] = ST_OK
+        _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, 0)
+
+
+@nb.njit(cache=True, parallel=True)
+def _table_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
+                  eta, params, table, fz_out, st_out, geo):
+    """Phase 1 of the database method: one table look-up per pair (parallel over fixed chunks
+    of the list: the look-ups are two thirds of the method's cost)."""
+    hmax = params[P_HMAX]
     npairs = first.shape[0]
-    nchunk = int(work[LW_CHUNKS]) if method != M_DATABASE else N_CHUNKS
+    per = (npairs + N_CHUNKS - 1) // N_CHUNKS
+    for c in nb.prange(N_CHUNKS):
+        for p in range(c * per, min(npairs, (c + 1) * per)):
+            i = first[p]
+            j = second[p]
+            st_out[p] = -1
+            fz_out[p] = 0.0
+            near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+            if not near:
+                continue
+            inv = 1.0 / dist
+            nx, ny, nz = dx * inv, dy * inv, dz * inv
+            w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy,
+                                                          dz, strain_rate)
+            fz, st = db_lookup(table, radius[i], radius[j], h0, w, ux, uy, wx1, wy1, wx2, wy2,
+                               eta, params)
+            fz_out[p] = fz
+            st_out[p] = st
+            _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, 0)
+
+
+@nb.njit(cache=True, parallel=True)
+def _solver_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
+                   eta, method, grid, params, work, fz_out, st_out, geo):
+    """Phase 1 of the direct and thesis methods (parallel over fixed chunks of the list, each
+    with its own scratch): one Reynolds solve per pair, warm-started from the pair's field."""
+    hmax = params[P_HMAX]
+    npairs = first.shape[0]
+    nchunk = int(work[LW_CHUNKS])
     scratch = int(work[LW_SCRATCH])
     slot = int(work[LW_SLOT])
     store = LW_HEADER + nchunk * scratch
@@ -112,57 +228,21 @@ def _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
     nn = (grid + 1) * (grid + 1)
     per = (npairs + nchunk - 1) // nchunk
     for c in nb.prange(nchunk):
-        if method == M_DATABASE:
-            mwork = work[LW_HEADER:]
-        elif scratch > 0:
-            mwork = work[LW_HEADER + c * scratch:LW_HEADER + (c + 1) * scratch]
-        else:
-            mwork = work[0:1]
+        mwork = work[LW_HEADER + c * scratch:LW_HEADER + (c + 1) * scratch]
         for p in range(c * per, min(npairs, (c + 1) * per)):
             i = first[p]
             j = second[p]
-            dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
-            ri = radius[i]
-            rj = radius[j]
-            d2 = dx * dx + dy * dy + dz * dz
-            reach = ri + rj + hmax
             st_out[p] = -1
             fz_out[p] = 0.0
-            if d2 > reach * reach:
-                if warm:
-                    work[store + p * slot] = 0.0
-                continue
-            dist = np.sqrt(d2)
-            h0 = dist - ri - rj
-            if h0 > hmax:
+            near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+            if not near:
                 if warm:
                     work[store + p * slot] = 0.0
                 continue
             inv = 1.0 / dist
             nx, ny, nz = dx * inv, dy * inv, dz * inv
-            # local frame: ex perpendicular to n, ey = n x ex
-            if abs(nx) < 0.9:
-                ax, ay, az = 1.0, 0.0, 0.0
-            else:
-                ax, ay, az = 0.0, 1.0, 0.0
-            an = ax * nx + ay * ny + az * nz
-            ex, ey, ez = ax - an * nx, ay - an * ny, az - an * nz
-            s = 1.0 / np.sqrt(ex * ex + ey * ey + ez * ez)
-            ex *= s
-            ey *= s
-            ez *= s
-            fx_, fy_, fz_ = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
-            # relative velocity of j's centre, affine field included
-            vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
-            vy = vel[j, 1] - vel[i, 1] + ed22 * dy
-            vz = vel[j, 2] - vel[i, 2] + ed33 * dz
-            w = vx * nx + vy * ny + vz * nz
-            ux = vx * ex + vy * ey + vz * ez
-            uy = vx * fx_ + vy * fy_ + vz * fz_
-            wx1 = angvel[i, 0] * ex + angvel[i, 1] * ey + angvel[i, 2] * ez
-            wy1 = angvel[i, 0] * fx_ + angvel[i, 1] * fy_ + angvel[i, 2] * fz_
-            wx2 = angvel[j, 0] * ex + angvel[j, 1] * ey + angvel[j, 2] * ez
-            wy2 = angvel[j, 0] * fx_ + angvel[j, 1] * fy_ + angvel[j, 2] * fz_
+            w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy,
+                                                          dz, strain_rate)
             if warm:
                 # the pair's own field from the previous step (the frame turns with the pair
                 # by a tiny angle per step: the field is a start value only)
@@ -172,10 +252,11 @@ def _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
                 mwork[2] = work[a]
                 for k in range(nn):
                     mwork[W_HEADER + k] = work[a + 2 + k]
-            elif scratch > 0:
+            else:
                 mwork[2] = 0.0
-            fz, _fx, _fy, it, _res, st = pair_force(method, ri, rj, h0, w, ux, uy, wx1, wy1,
-                                                     wx2, wy2, eta, grid, params, mwork)
+            fz, _fx, _fy, it, _res, st = pair_force(method, radius[i], radius[j], h0, w, ux, uy,
+                                                     wx1, wy1, wx2, wy2, eta, grid, params,
+                                                     mwork)
             if warm:
                 a = store + p * slot
                 work[a] = mwork[2]
@@ -184,20 +265,7 @@ def _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
                     work[a + 2 + k] = mwork[W_HEADER + k]
             fz_out[p] = fz
             st_out[p] = st
-            geo[p, 0] = nx
-            geo[p, 1] = ny
-            geo[p, 2] = nz
-            geo[p, 3] = dx
-            geo[p, 4] = dy
-            geo[p, 5] = dz
-            geo[p, 6] = h0
-            geo[p, 7] = w
-            geo[p, 8] = it
-
-
-# the same pass, serial: for the cheap methods (closed, database) a parallel region per step
-# costs more than it saves, and far more when the cores are shared with other processes
-_method_forces_serial = nb.njit(cache=True)(_method_forces.py_func)
+            _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, it)
 
 
 @nb.njit(cache=True)
@@ -214,11 +282,14 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
     st_all = np.empty(npairs, np.int64)
     geo = np.empty((npairs, 9))
     if method == M_DIRECT or method == M_THESIS:
-        _method_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
+        _solver_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
                        strain_rate, eta, method, grid, params, work, fz_all, st_all, geo)
+    elif method == M_DATABASE:
+        _table_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
+                      strain_rate, eta, params, work[LW_HEADER:], fz_all, st_all, geo)
     else:
-        _method_forces_serial(pos, vel, angvel, radius, first, second, lengths, shear_step,
-                              strain_rate, eta, method, grid, params, work, fz_all, st_all, geo)
+        _closed_forces(pos, vel, radius, first, second, lengths, shear_step, strain_rate, eta,
+                       params, fz_all, st_all, geo)
     # phase 2 (serial, list order): each pair's share of its spheres' masses (from the number
     # of lubricated pairs of each sphere this step), then the implicit update and the forces
     share = lub_share
