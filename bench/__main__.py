@@ -7,6 +7,8 @@ throughput  dense periodic assemblies like the thesis's (radii 10 and 15 in numb
             ns per particle-step, bytes per sphere, contacts per sphere (each compacted afresh).
 perf        bench/performance.py: throughput against N (with tiled large scenes and the fitted
             exponent), the cost of each effect alone, per-Cycle overhead, start-up time.
+lubricated  bench/lubricated.py: triaxial-long.dat dry and with viscosity 1 by each method
+            (`python -m bench lubricated --help` for its options).
 Results are printed and saved as CSV in bench/results/.
 """
 from __future__ import annotations
@@ -127,9 +129,13 @@ def _save(name, rows):
 
 
 def main():
+    if sys.argv[1:2] == ["lubricated"]:
+        from .lubricated import main as lubricated
+        lubricated(sys.argv[2:])
+        return
     ap = argparse.ArgumentParser(prog="python -m bench")
     ap.add_argument("what", nargs="?", default="all",
-                    choices=["decks", "throughput", "perf", "all"])
+                    choices=["decks", "throughput", "perf", "all", "lubricated"])
     ap.add_argument("--large", action="store_true", help="add N = 30000 to the throughput run")
     a = ap.parse_args()
     if a.what in ("decks", "all"):
