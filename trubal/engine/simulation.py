@@ -13,6 +13,7 @@ import numpy as np
 
 from . import neighbors
 from . import walls as wall_logic
+from .cycle_prep import save_state, scene_summary
 from .generate import place_spheres
 from .measure import contact_statistics, solid_volume
 from .servo import check_targets, pack_targets
@@ -43,6 +44,7 @@ class InstabilityError(EngineError):
 class CycleReport:
     steps: int
     interrupted: bool = False
+    hertz: bool = False      # Hertz contacts acted (the caller may compare stiffnesses)
 
 
 def _finite_positive(name, value):
@@ -621,19 +623,7 @@ class Simulation:
         """2 sqrt(m_min / (kn + ks)_max): one sphere on one set of normal and shear springs,
         smallest mass, stiffest pair of surface types present (TRUBAL's rule, with the two
         springs acting together; see docs/physics.md)."""
-        s = self.scene.spheres
-        if s.count == 0:
-            return math.inf
-        types = np.unique(s.surface_type)
-        mat = self.scene.materials
-        k = 0.0
-        for a in types:
-            for b in types:
-                k = max(k, mat.normal_stiffness[a, b] + mat.shear_stiffness[a, b])
-        mmin = float(s.mass.min())
-        if k <= 0.0 or mmin <= 0.0:
-            return math.inf
-        return 2.0 * math.sqrt(mmin / k)
+        return self._summary()[2]
 
     def time_step(self):
         return self.scene.time_step_fraction * self.critical_time_step()
@@ -641,14 +631,17 @@ class Simulation:
     # ----- neighbour list -----------------------------------------------------------------
     def _reach(self):
         s = self.scene.spheres
-        rmin = float(s.radius.min())
+        return self._reach_of(float(s.radius.min()), float(s.radius.max()))
+
+    def _reach_of(self, rmin, rmax):
+        """(skin, list margin, pair reach) for spheres of radii rmin to rmax."""
         skin = 0.25 * rmin
         margin = skin
         lub = self.scene.lubrication
         if lub.on:
             # every pair with a surface gap up to hmax must be in the list
             margin = skin + lub.hmax
-        reach = 2.0 * float(s.radius.max()) + margin
+        reach = 2.0 * rmax + margin
         return skin, margin, reach
 
     def rebuild_contacts(self):
@@ -704,67 +697,97 @@ class Simulation:
         return buf
 
     # ----- cycling ------------------------------------------------------------------------
-    # what a step changes in place; a neighbour-list rebuild replaces the list arrays instead
-    _STEPPED_SPHERE = ("position", "velocity", "angular_velocity", "rotation", "force", "moment")
-    _STEPPED_CONTACT = ("shear_force", "normal_force", "sliding", "drift")
-    _LIST = ("start", "first", "second")
-
     def _checkpoint(self):
-        """A copy of everything a step changes, to go back to when a run goes unstable."""
+        """A copy of everything a step changes, to go back to when a run goes unstable.  The
+        arrays are copied by one compiled call into two flat buffers that the Simulation keeps
+        from chunk to chunk (and Cycle to Cycle); the checkpoint holds the arrays it copied
+        too, for their shapes (a list rebuild replaces the contact arrays, never resizes
+        them) and the list, which a step never changes."""
         sc = self.scene
-        s, c = sc.spheres, sc.contacts
-        return ([getattr(s, f).copy() for f in self._STEPPED_SPHERE],
-                [getattr(c, f).copy() for f in self._STEPPED_CONTACT],
-                [getattr(c, f) for f in self._LIST], c.strain_since_build,
-                sc.cell.lengths.copy(), sc.cell.strain_rate.copy(), sc.cell.shear_step,
-                sc.time, sc.cycle, sc.stress.copy())
+        s, c, cell = sc.spheres, sc.contacts, sc.cell
+        arrays = (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
+                  c.shear_force, c.normal_force, c.drift, cell.lengths, cell.strain_rate,
+                  sc.stress, c.sliding)
+        buf = getattr(self, "_cp_floats", None)
+        flags = getattr(self, "_cp_flags", None)
+        if buf is None or save_state(buf, flags, *arrays) > buf.shape[0] \
+                or flags.shape[0] < c.sliding.shape[0]:
+            need = sum(a.size for a in arrays[:-1])
+            # room for a longer pair list after a rebuild
+            self._cp_floats = buf = np.empty(need + need // 4)
+            self._cp_flags = flags = np.empty(c.sliding.shape[0] + c.sliding.shape[0] // 4 + 16,
+                                              c.sliding.dtype)
+            save_state(buf, flags, *arrays)
+        return (buf, flags, arrays, (c.start, c.first, c.second), c.strain_since_build,
+                cell.shear_step, sc.time, sc.cycle)
 
     def _restore(self, cp):
         sc = self.scene
         s, c = sc.spheres, sc.contacts
-        (sph, con, lists, c.strain_since_build, lengths, rates, sc.cell.shear_step, sc.time,
-         sc.cycle, stress) = cp
-        for f, a in zip(self._STEPPED_SPHERE, sph):
-            setattr(s, f, a)
-        for f, a in zip(self._STEPPED_CONTACT, con):
-            setattr(c, f, a)
-        for f, a in zip(self._LIST, lists):
-            setattr(c, f, a)
+        buf, flags, arrays, lists, c.strain_since_build, sc.cell.shear_step, sc.time, \
+            sc.cycle = cp
+        saved, at = [], 0
+        for a in arrays[:-1]:
+            saved.append(buf[at:at + a.size].reshape(a.shape).copy())
+            at += a.size
+        sliding = flags[:arrays[-1].shape[0]].copy()
+        (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
+         c.shear_force, c.normal_force, c.drift, lengths, rates, stress) = saved
+        c.sliding = sliding
+        c.start, c.first, c.second = lists
         sc.cell.lengths[:] = lengths
         sc.cell.strain_rate[:] = rates
         sc.stress[:] = stress
 
-    def _check_rates(self, targets, dt):
-        """A strain rate that changes the cell by more than 5% in one step is no loading."""
+    def _summary(self, targets=None):
+        """cycle_prep.scene_summary of the scene now: (spheres, mass_ok, critical time step,
+        smallest radius, largest radius, any velocity held, Hertz on, gravity on, types_ok,
+        fastest strain rate, with the servo's edmax when there are ``targets``)."""
         sc = self.scene
-        rates = np.abs(sc.cell.strain_rate).copy()
-        rates[3] *= 2.0
-        if targets:
-            rates[:3] = np.maximum(rates[:3], sc.servo.max_strain_rate)
-        worst = float(rates.max()) * dt
+        s, mat, servo = sc.spheres, sc.materials, sc.servo
+        summary = scene_summary(s.mass, s.radius, s.surface_type, s.fixity, mat.normal_stiffness,
+                                mat.shear_stiffness, mat.hertz_shear_modulus, sc.gravity,
+                                sc.cell.strain_rate, servo.max_strain_rate, bool(targets))
+        if not summary[8]:
+            raise EngineError(f"a surface type lies outside 1 to {N_TYPES}: the scene is "
+                              f"damaged")
+        return summary
+
+    def check_cycle(self, targets: dict):
+        """Refuse a Cycle that cannot run; returns the time step."""
+        return self._check_cycle(targets)[0]
+
+    def _check_cycle(self, targets):
+        """check_cycle's work: (time step, scene_summary)."""
+        summary = self._summary(targets)
+        count, mass_ok, critical = summary[:3]
+        if count == 0:
+            raise EngineError("there are no spheres: GENerate or CReat some first")
+        if not mass_ok:
+            s = self.scene.spheres
+            types = sorted(set(int(t) for t in s.size_type[s.mass <= 0.0]))
+            raise EngineError(f"no density is defined for size type(s) {types}: give Density first")
+        if not math.isfinite(critical):
+            raise EngineError("no contact stiffness is defined for the surface types present: "
+                              "give Normal and SHear first")
+        sc = self.scene
+        key = (tuple(targets.items()), sc.servo.mode)
+        packed = getattr(self, "_targets_packed", None)
+        # (a target of 0 is packed afresh: 0.0 == -0.0 would keep the other's sign)
+        if packed is None or packed[0] != key or 0.0 in targets.values():
+            why = check_targets(targets, sc.servo.mode)
+            if why:
+                raise EngineError(why)
+            # kept while the targets stay the same (the step loop only reads them)
+            packed = self._targets_packed = (key, pack_targets(targets))
+        dt = sc.time_step_fraction * critical
+        # a strain rate that changes the cell by more than 5% in one step is no loading
+        worst = summary[9] * dt
         if not math.isfinite(worst) or worst > 0.05:
             raise EngineError(f"the strain rates would change the cell by {worst:.3g} of its size "
                               f"in one step (time step {dt:.4g}); keep |rate| x dt below 0.05 "
                               f"(GRID, or edmax of GAIN under servo)")
-
-    def check_cycle(self, targets: dict):
-        """Refuse a Cycle that cannot run; returns the time step."""
-        s = self.scene.spheres
-        if s.count == 0:
-            raise EngineError("there are no spheres: GENerate or CReat some first")
-        if np.any(s.mass <= 0.0):
-            types = sorted(set(int(t) for t in s.size_type[s.mass <= 0.0]))
-            raise EngineError(f"no density is defined for size type(s) {types}: give Density first")
-        critical = self.critical_time_step()
-        if not math.isfinite(critical):
-            raise EngineError("no contact stiffness is defined for the surface types present: "
-                              "give Normal and SHear first")
-        why = check_targets(targets, self.scene.servo.mode)
-        if why:
-            raise EngineError(why)
-        dt = self.scene.time_step_fraction * critical
-        self._check_rates(targets, dt)
-        return dt
+        return dt, summary, packed[1]
 
     def cycle(self, n, targets=None, chunk_callback=None, interrupt=None, chunk=None):
         """Run n steps.  ``chunk_callback(sim)`` runs after every chunk (of ``chunk`` steps);
@@ -772,38 +795,46 @@ class Simulation:
         targets = targets or {}
         if int(n) != n or n < 0:
             raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
-        dt = self.check_cycle(targets)
+        # The checks and the effect switches come from one compiled pass over the spheres
+        # (_check_cycle), not from a dozen numpy reductions, so that `c 1` given many times
+        # costs little more per step than one long Cycle (docs/performance.md, per-Cycle
+        # overhead).  Nothing is cached that an array changed in place could make stale.
+        dt, summary, (values, active) = self._check_cycle(targets)
+        _n, _ok, _critical, rmin, rmax, held, hertz_on, gravity_on, _types, _rate = summary
         sc = self.scene
         s, c, cell = sc.spheres, sc.contacts, sc.cell
-        values, active = pack_targets(targets)
         if not c.valid or c.drift.shape[0] != s.count:
             self.rebuild_contacts()
-        skin, _margin, reach = self._reach()
+        skin, _margin, reach = self._reach_of(rmin, rmax)
         scalars = np.array([cell.shear_step, sc.time, c.strain_since_build])
         stats = np.zeros(N_STATS)
         lub = sc.lubrication
-        lub_params, lub_work = self._lubrication_arrays()
-        alpha = sc.damping.mass_coefficient
-        beta = sc.damping.stiffness_coefficient
+        damping = sc.damping
+        alpha = damping.mass_coefficient
+        beta = damping.stiffness_coefficient
         # effects that are off go in as None: the loop is compiled without them
-        gravity = sc.gravity if np.any(sc.gravity != 0.0) else None
-        lubrication = ((float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
-                        lub_work) if lub.viscosity > 0.0 else None)
+        gravity = sc.gravity if gravity_on else None
+        if lub.viscosity > 0.0:
+            lub_params, lub_work = self._lubrication_arrays()
+            lubrication = (float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
+                           lub_work)
+        else:
+            lubrication = None
         mat = sc.materials
-        hertz = ((s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if mat.hertz_on
-                 else None)
+        hertz = (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on else None
         w = sc.walls
         if w.on:
             self._wall_members()
             fixity = wall_logic.held_components(s.fixity, w.member)
             w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
             walls = (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params)
+            has_fixity = bool(np.any(fixity))
         else:
-            fixity, walls = s.fixity, None
-        has_fixity = bool(np.any(fixity))
+            fixity, walls, has_fixity = s.fixity, None, held
         done = 0
         chunk = chunk or n or 1
-        report = CycleReport(0)
+        threaded = self._threaded_buffers() if s.count >= THREADED_FROM else None
+        report = CycleReport(0, hertz=hertz_on)
         self.notes = []
         watch = _Watch()
         try:
@@ -820,7 +851,7 @@ class Simulation:
                         values, active, sc.servo.gain, sc.servo.max_strain_rate, sc.servo.mode,
                         alpha, beta, gravity, has_fixity, self.planar,
                         skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication, hertz, walls,
-                        self._threaded_buffers())
+                        threaded)
                     done += steps
                     sc.cycle += steps
                     cell.shear_step, sc.time = scalars[CELL_SHEAR_STEP], scalars[CELL_TIME]
@@ -828,6 +859,8 @@ class Simulation:
                     if status == STATUS_REBUILD:
                         self.rebuild_contacts()
                         scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
+                        if threaded is not None:   # the buffers follow the list
+                            threaded = self._threaded_buffers()
                         if lubrication is not None:   # the work array follows the list
                             lubrication = lubrication[:4] + (self._lubrication_arrays()[1],)
                         continue
