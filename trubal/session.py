@@ -40,6 +40,16 @@ class StopSession(Exception):
     """Raised by the Stop command."""
 
 
+# commands that need no problem
+_FREE = frozenset({"HELP", "Stop", "Log", "New", "CALL"})
+_HANDLERS = {}     # command name -> name of its do_ method
+
+
+def _handler_name(name):
+    method = _HANDLERS[name] = "do_" + name.replace("-", "_").lower()
+    return method
+
+
 @dataclass
 class Options:
     history_every: int = 50      # cycles between regular history rows
@@ -101,14 +111,14 @@ class Session:
         if not spec.available:
             raise SessionError(f"{cmd.name} is recognised but not available in this version of "
                                f"trubal yet", "see 'help " + cmd.name + "'")
-        handler = getattr(self, "do_" + cmd.name.replace("-", "_").lower())
+        handler = getattr(self, _HANDLERS.get(cmd.name) or _handler_name(cmd.name))
         result = handler(cmd)
         if cmd.name not in ("HELP", "Log"):
             self.commands_done += 1
         return result
 
     def _check_order(self, cmd: Command):
-        free = {"HELP", "Stop", "Log", "New", "CALL"}
+        free = _FREE
         if cmd.name == "Restart" and (self.sim is not None or self.commands_done > 0):
             raise SessionError("Restart may only be the first command of a run or the first "
                                "after New", "give New first (the current problem is lost)"
@@ -278,16 +288,22 @@ class Session:
                 self.progress(s.scene.cycle - start_cycle, total, s)
             self._vtk_chunk(s)
 
-        self._progress_hook("start", n, targets, sim)
+        # nothing to do between chunks without a history, progress display or VTK series
+        busy = (self.history or self.progress or self.options.vtk_every > 0
+                or getattr(self, "vtk_series", None) is not None)
+        progress = self.progress is not None
+        if progress:
+            self._progress_hook("start", n, targets, sim)
         note_before = sim.box_note
         try:
-            rep = sim.cycle(n, targets, chunk_callback=after_chunk, interrupt=self.interrupt,
-                            chunk=every)
+            rep = sim.cycle(n, targets, chunk_callback=after_chunk if busy else None,
+                            interrupt=self.interrupt, chunk=every)
         except InstabilityError:
             self.flush()
             raise
         finally:
-            self._progress_hook("end")
+            if progress:
+                self._progress_hook("end")
             if sim.box_note and sim.box_note != note_before:
                 self.warn("note: " + sim.box_note)
         self.unsaved = True
@@ -296,7 +312,7 @@ class Session:
         if rep.interrupted:
             self.warn(f"interrupted after {rep.steps} of {n} cycles (cycle {sim.scene.cycle}); "
                       "the state is consistent")
-        if sim.scene.materials.hertz_on:
+        if rep.hertz:
             self._hertz_warning()
         return rep
 

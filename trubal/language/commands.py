@@ -91,8 +91,31 @@ class UnknownCommand(InputError):
     """The first word of a line is no command (a batch run may warn and go on)."""
 
 
+_PARSED = {}          # line text -> its Command (None for a blank line), for repeated lines
+_PARSED_MAX = 4096
+
+
 def parse_line(line: str) -> Command | None:
-    """Parse one line; None for a blank or comment line."""
+    """Parse one line; None for a blank or comment line.  A line met before is not parsed
+    again (a deck or loop giving `c 1` a thousand times): the caller gets a copy of the first
+    result with its own dicts, sets and lists, so that what it changes there reaches no later
+    caller (the Tokens are shared; nothing changes them)."""
+    try:
+        cmd = _PARSED[line]
+    except KeyError:
+        cmd = _parse_line(line)
+        if len(_PARSED) < _PARSED_MAX:
+            _PARSED[line] = cmd
+        else:
+            return cmd
+    if cmd is None:
+        return None
+    return Command(cmd.name, dict(cmd.args), dict(cmd.keywords), set(cmd.flags),
+                   [(item, set(flags)) for item, flags in cmd.items], list(cmd.tokens),
+                   cmd.line)
+
+
+def _parse_line(line: str) -> Command | None:
     tokens = tokenize(line)
     if not tokens:
         return None
