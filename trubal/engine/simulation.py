@@ -633,28 +633,43 @@ class Simulation:
         s = self.scene.spheres
         return self._reach_of(float(s.radius.min()), float(s.radius.max()))
 
-    def _reach_of(self, rmin, rmax):
-        """(skin, list margin, pair reach) for spheres of radii rmin to rmax."""
-        skin = 0.25 * rmin
-        margin = skin
+    def _reach_of(self, rmin, rmax, width=math.inf):
+        """(skin, list margin, pair reach) for spheres of radii rmin to rmax in a cell whose
+        smallest width is ``width``.  The skin is a quarter of the smallest radius, less in a
+        cell too small for that: the list's reach must stay below half the width (one nearest
+        image per pair), so there the skin takes 40% of the room left above the physical range
+        (2 rmax, plus hmax with the pore fluid), and the list is rebuilt more often."""
         lub = self.scene.lubrication
-        if lub.on:
-            # every pair with a surface gap up to hmax must be in the list
-            margin = skin + lub.hmax
-        reach = 2.0 * rmax + margin
-        return skin, margin, reach
+        hmax = lub.hmax if lub.on else 0.0    # every pair with a gap up to hmax is listed
+        skin = 0.25 * rmin
+        room = 0.5 * width - (2.0 * rmax + hmax)
+        if 2.0 * (2.0 * rmax + hmax + skin) >= width and room > 0.0:
+            skin = 0.4 * room
+        margin = skin + hmax
+        return skin, margin, 2.0 * rmax + margin
+
+    def _list_reach(self, rmax):
+        """(skin, pair reach) of the current neighbour list."""
+        lub = self.scene.lubrication
+        skin = self.scene.contacts.skin
+        return skin, 2.0 * rmax + skin + (lub.hmax if lub.on else 0.0)
 
     def rebuild_contacts(self):
         s = self.scene.spheres
         cell = self.scene.cell
         c = self.scene.contacts
-        skin, margin, reach = self._reach()
         # in 2-D mode every z is the same, so the z width needs no room for images
         widths = cell.lengths[:2] if self.planar else cell.lengths
-        if widths.min() <= 2.0 * reach:
-            raise EngineError(f"the cell (smallest width {widths.min():.4g}) has shrunk below "
-                              f"twice the interaction reach ({reach:.4g}); the periodic images "
-                              f"would touch themselves")
+        rmin, rmax = float(s.radius.min()), float(s.radius.max())
+        skin, margin, reach = self._reach_of(rmin, rmax, float(widths.min()))
+        if widths.min() <= 2.0 * reach or skin < 1e-3 * rmin:
+            lub = self.scene.lubrication
+            what = (f"2 x largest radius + HMAX = {2.0 * rmax + lub.hmax:.4g}" if lub.on
+                    else f"2 x largest radius = {2.0 * rmax:.4g}")
+            raise EngineError(f"the cell (smallest width {widths.min():.4g}) has shrunk to twice "
+                              f"the interaction range ({what}) or below: the periodic images "
+                              f"of a sphere would touch it. Use a larger cell (more spheres)"
+                              + (" or a smaller HMAX" if lub.on else ""))
         layout, note = neighbors.box_layout(cell.lengths, reach, s.count, self.scene.box_request)
         if self.planar:
             layout = layout.copy()
@@ -805,7 +820,7 @@ class Simulation:
         s, c, cell = sc.spheres, sc.contacts, sc.cell
         if not c.valid or c.drift.shape[0] != s.count:
             self.rebuild_contacts()
-        skin, _margin, reach = self._reach_of(rmin, rmax)
+        skin, reach = self._list_reach(rmax)
         scalars = np.array([cell.shear_step, sc.time, c.strain_since_build])
         stats = np.zeros(N_STATS)
         lub = sc.lubrication
@@ -858,6 +873,7 @@ class Simulation:
                     c.strain_since_build = scalars[CELL_STRAIN_SINCE_BUILD]
                     if status == STATUS_REBUILD:
                         self.rebuild_contacts()
+                        skin, reach = self._list_reach(rmax)    # the skin can follow the cell
                         scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
                         if threaded is not None:   # the buffers follow the list
                             threaded = self._threaded_buffers()
