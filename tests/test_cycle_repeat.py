@@ -130,3 +130,16 @@ def test_checks_see_arrays_changed_in_place():
     sim.scene.spheres.mass[1] = 0.0
     with pytest.raises(Exception, match="no density"):
         sim.cycle(1)
+
+
+def test_instability_restores_the_lubrication_fields_too():
+    """The direct method's pressure fields (the next solves' warm starts) go back to the chunk
+    start with the spheres, so a run continued after the error is the run from that state."""
+    sim = _collision()
+    sim.set_lubrication(1e-9, "direct", grid=8)
+    sim.cycle(2)
+    work = sim._lub_work.copy()
+    assert np.any(work[work.size // 2:] != 0.0), "stored fields to restore"
+    with pytest.raises(InstabilityError):
+        sim.cycle(200, chunk=200)
+    np.testing.assert_array_equal(sim._lub_work, work)

@@ -733,14 +733,26 @@ class Simulation:
             self._cp_flags = flags = np.empty(c.sliding.shape[0] + c.sliding.shape[0] // 4 + 16,
                                               c.sliding.dtype)
             save_state(buf, flags, *arrays)
+        # what the effects step along with the spheres: the walls' servo state, and the
+        # lubrication work array (the direct method's pressure fields, which warm-start the
+        # next solves; a list rebuild replaces the array, so the copy is of the array itself)
+        w = sc.walls
+        walls = (w.position.copy(), w.velocity.copy(), w.stress.copy()) if w.on else None
+        work = getattr(self, "_lub_work", None)
+        lub = (work.copy(), self._lub_key) if sc.lubrication.on and work is not None else None
         return (buf, flags, arrays, (c.start, c.first, c.second), c.strain_since_build,
-                cell.shear_step, sc.time, sc.cycle)
+                cell.shear_step, sc.time, sc.cycle, walls, lub)
 
     def _restore(self, cp):
         sc = self.scene
         s, c = sc.spheres, sc.contacts
         buf, flags, arrays, lists, c.strain_since_build, sc.cell.shear_step, sc.time, \
-            sc.cycle = cp
+            sc.cycle, walls, lub = cp
+        if walls is not None:
+            w = sc.walls
+            w.position[:], w.velocity[:], w.stress[:] = walls
+        if lub is not None:
+            self._lub_work, self._lub_key = lub[0].copy(), lub[1]
         saved, at = [], 0
         for a in arrays[:-1]:
             saved.append(buf[at:at + a.size].reshape(a.shape).copy())
