@@ -8,20 +8,20 @@ Held (fixed) velocity components are not updated.  Gravity, when switched on, is
 forces before this kernel by the gravity module.
 """
 import numba as nb
+import numpy as np
 
 
 @nb.njit(cache=True, error_model="numpy")
-def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-            alpha, dt, lengths, strain_rate, drift, planar):
-    """Update velocities and positions; return the largest squared drift since the list build
-    and the kinetic energy of the new (half-step) velocities relative to the strain field."""
+def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, moment, fixity,
+                   has_fixity, alpha, dt, strain_rate, drift, planar):
+    """advance() for spheres lo to hi - 1: (largest squared drift, twice their kinetic energy)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
     gdot = 2.0 * strain_rate[3]
     c1 = 1.0 - 0.5 * alpha * dt
     c2 = 1.0 / (1.0 + 0.5 * alpha * dt)
     worst = 0.0
     kinetic = 0.0
-    for i in range(pos.shape[0]):
+    for i in range(lo, hi):
         am = dt / mass[i]
         ai = dt / inertia[i]
         for k in range(3):
@@ -52,4 +52,40 @@ def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, ha
             worst = d2
         kinetic += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2) + inertia[i] * (
             angvel[i, 0] ** 2 + angvel[i, 1] ** 2 + angvel[i, 2] ** 2)
+    return worst, kinetic
+
+
+@nb.njit(cache=True)
+def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
+            alpha, dt, lengths, strain_rate, drift, planar):
+    """Update velocities and positions; return the largest squared drift since the list build
+    and the kinetic energy of the new (half-step) velocities relative to the strain field."""
+    worst, kinetic = _advance_range(0, pos.shape[0], pos, vel, angvel, rotation, mass, inertia,
+                                    force, moment, fixity, has_fixity, alpha, dt, strain_rate,
+                                    drift, planar)
+    return worst, 0.5 * kinetic
+
+
+CHUNK = 1024     # spheres per work item of the threaded update: fixed, whatever the threads
+
+
+@nb.njit(cache=True, parallel=True)
+def advance_parallel(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity,
+                     has_fixity, alpha, dt, lengths, strain_rate, drift, planar):
+    """advance() over fixed chunks of spheres in parallel (large scenes): the same positions
+    and velocities; the chunks' kinetic energies are summed in chunk order, so the result does
+    not depend on the number of threads (only its rounding differs from the serial sum)."""
+    n = pos.shape[0]
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    part = np.zeros((n_chunks, 2))
+    for c in nb.prange(n_chunks):
+        part[c, 0], part[c, 1] = _advance_range(c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel,
+                                                angvel, rotation, mass, inertia, force, moment,
+                                                fixity, has_fixity, alpha, dt, strain_rate,
+                                                drift, planar)
+    worst = 0.0
+    kinetic = 0.0
+    for c in range(n_chunks):
+        worst = max(worst, part[c, 0])
+        kinetic += part[c, 1]
     return worst, 0.5 * kinetic

@@ -37,10 +37,9 @@ def branch_vector(pos, i, j, lengths, shear_step):
 
 
 @nb.njit(cache=True)
-def wrap_positions(pos, lengths, shear_step):
-    """Bring every centre back into [0, L); crossing a y face also shifts x by the shear step."""
+def _wrap_range(lo, hi, pos, lengths, shear_step):
     lx, ly, lz = lengths[0], lengths[1], lengths[2]
-    for i in range(pos.shape[0]):
+    for i in range(lo, hi):
         y = pos[i, 1]
         if y >= ly or y < 0.0:
             k = np.floor(y / ly)
@@ -58,3 +57,20 @@ def wrap_positions(pos, lengths, shear_step):
                 pos[i, 2] = 0.0
         if pos[i, 1] >= ly:
             pos[i, 1] = 0.0
+
+
+@nb.njit(cache=True)
+def wrap_positions(pos, lengths, shear_step):
+    """Bring every centre back into [0, L); crossing a y face also shifts x by the shear step."""
+    _wrap_range(0, pos.shape[0], pos, lengths, shear_step)
+
+
+WRAP_CHUNK = 4096
+
+
+@nb.njit(cache=True, parallel=True)
+def wrap_positions_parallel(pos, lengths, shear_step):
+    """wrap_positions over fixed chunks of spheres in parallel (large scenes)."""
+    n = pos.shape[0]
+    for c in nb.prange((n + WRAP_CHUNK - 1) // WRAP_CHUNK):
+        _wrap_range(c * WRAP_CHUNK, min(n, (c + 1) * WRAP_CHUNK), pos, lengths, shear_step)

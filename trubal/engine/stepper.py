@@ -18,8 +18,8 @@ from .contact import (contact_pass, contact_pass_parallel, gather_pair_forces,
                       reduce_chunk_stats)
 from .gravity import add_gravity
 from .lubrication_pass import lubrication_pass
-from .motion import advance
-from .periodic import wrap_positions
+from .motion import advance, advance_parallel
+from .periodic import wrap_positions, wrap_positions_parallel
 from .servo import servo_update
 from .walls import wall_update
 
@@ -57,7 +57,7 @@ def run_steps(max_steps, dt,
     (viscosity, method, grid, params, work) of lubrication_pass; ``hertz``: None for the
     linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
-    params) of walls.wall_update; ``threaded``: None for the serial contact pass, else the
+    params) of walls.wall_update; ``threaded``: None for the serial passes, else the
     buffers (start, incoming_start, incoming, pair_force, pair_turn, chunk_stats) of the
     two-phase parallel pass (contact.py)."""
     stress_sum = np.zeros((3, 3))
@@ -137,9 +137,14 @@ def run_steps(max_steps, dt,
             w_member, w_pos, w_vel, w_xvel, w_stress, w_params = walls
             wall_update(force, vel, angvel, w_member, w_pos, w_vel, w_xvel, w_stress, w_params,
                         lengths[0] * lengths[2], dt)
-        max_drift2, stats[STAT_KINETIC] = advance(
-            pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity, alpha,
-            dt, lengths, strain_rate, drift, planar)
+        if threaded is None:
+            max_drift2, stats[STAT_KINETIC] = advance(
+                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
+                alpha, dt, lengths, strain_rate, drift, planar)
+        else:
+            max_drift2, stats[STAT_KINETIC] = advance_parallel(
+                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
+                alpha, dt, lengths, strain_rate, drift, planar)
         # the cell deforms with the same rates the spheres just followed
         gdot = 2.0 * strain_rate[3]
         shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt
@@ -152,7 +157,10 @@ def run_steps(max_steps, dt,
             break
         shear_step -= lengths[0] * np.floor(shear_step / lengths[0])
         cell_scalars[CELL_SHEAR_STEP] = shear_step
-        wrap_positions(pos, lengths, shear_step)
+        if threaded is None:
+            wrap_positions(pos, lengths, shear_step)
+        else:
+            wrap_positions_parallel(pos, lengths, shear_step)
         cell_scalars[CELL_TIME] += dt
         cell_scalars[CELL_STRAIN_SINCE_BUILD] += (abs(strain_rate[0]) + abs(strain_rate[1])
                                                   + abs(strain_rate[2]) + abs(gdot)) * dt
