@@ -146,3 +146,20 @@ def test_compaction_deck_is_deterministic(tmp_path):
     assert results[0][0] == results[1][0]
     a, b = results[0][1].scene.spheres, results[1][1].scene.spheres
     assert np.array_equal(a.position, b.position) and np.array_equal(a.velocity, b.velocity)
+
+
+def test_non_finite_velocity_stops_even_with_no_pair_to_see_it():
+    """A sphere with no neighbour in the list adds nothing to the stress, so only the motion
+    can show that its velocity went non-finite: the run stops there too, state kept."""
+    from helpers import material
+    from trubal.engine.simulation import Simulation
+    sim = Simulation([60.0, 60.0, 60.0], 2, 0)
+    material(sim, radius=2.0)
+    sim.create(10.0, 10.0, 10.0, 1, 1)
+    sim.create(40.0, 40.0, 40.0, 1, 1)
+    sim.cycle(2)
+    sim.scene.spheres.velocity[0] = (1e308, 1e308, 0.0)     # its kinetic energy overflows
+    before = sim.scene.spheres.position.copy()
+    with pytest.raises(InstabilityError, match="non-finite"):
+        sim.cycle(5)
+    np.testing.assert_array_equal(sim.scene.spheres.position, before)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from helpers import material
-from trubal.engine.simulation import EngineError, Simulation
+from trubal.engine.simulation import SKIN, EngineError, Simulation
 
 
 def _min_image_gaps(sim):
@@ -15,7 +15,11 @@ def _min_image_gaps(sim):
     return np.sqrt((d ** 2).sum(-1)) - (s.radius[:, None] + s.radius[None, :])
 
 
-def _sample(width=47.0):
+USUAL = SKIN * 10.0            # the usual skin of radius-10 spheres
+WIDTH = 2.0 * (21.0 + USUAL)   # the narrowest cell that takes it with the fluid's range
+
+
+def _sample(width=WIDTH):
     sim = Simulation([width] * 3, 8, 0, seed=7)
     material(sim, kn=1e7, ks=1e7, mu=0.3, radius=10.0)
     sim.generate(8, 1, 1)
@@ -26,12 +30,12 @@ def _sample(width=47.0):
 
 def test_small_cell_runs_with_a_smaller_skin_and_lists_every_pair_in_range():
     sim = _sample()
-    # 2 x (2 R + hmax + the usual skin 2.5) = 47 is not below the width: the skin must shrink
+    # 2 x (2 R + hmax + the usual skin) is not below the width: the skin must shrink
     sim.set_strain_rate(-2e-3, -2e-3, -2e-3, 0.0)
-    while sim.scene.cell.lengths.min() > 43.0:
+    while sim.scene.cell.lengths.min() > 42.3:
         sim.cycle(20)
         c = sim.scene.contacts
-        assert c.skin < 2.5
+        assert c.skin < USUAL
         assert 2.0 * (20.0 + 1.0 + c.skin) < sim.scene.cell.lengths.min()
     # every pair within the lubrication range (gap <= hmax) at its minimum image is listed
     gaps = _min_image_gaps(sim)

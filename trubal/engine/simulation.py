@@ -30,6 +30,11 @@ DEFAULT_SEED = 10001
 THREADED_FROM = 4000
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
+# Verlet skin, of the smallest radius.  A pure cost setting (every pair in range is listed
+# whatever it is; results are bit-identical): 0.1 lists 3.4 pairs per sphere in the dense
+# scenes against 3.9 at 0.25, 8% faster at N = 3000, and the more frequent rebuilds of a fast
+# compaction cost as much as they save (docs/performance.md)
+SKIN = 0.1
 
 
 class EngineError(Exception):
@@ -635,13 +640,13 @@ class Simulation:
 
     def _reach_of(self, rmin, rmax, width=math.inf):
         """(skin, list margin, pair reach) for spheres of radii rmin to rmax in a cell whose
-        smallest width is ``width``.  The skin is a quarter of the smallest radius, less in a
+        smallest width is ``width``.  The skin is SKIN times the smallest radius, less in a
         cell too small for that: the list's reach must stay below half the width (one nearest
         image per pair), so there the skin takes 40% of the room left above the physical range
         (2 rmax, plus hmax with the pore fluid), and the list is rebuilt more often."""
         lub = self.scene.lubrication
         hmax = lub.hmax if lub.on else 0.0    # every pair with a gap up to hmax is listed
-        skin = 0.25 * rmin
+        skin = SKIN * rmin
         room = 0.5 * width - (2.0 * rmax + hmax)
         if 2.0 * (2.0 * rmax + hmax + skin) >= width and room > 0.0:
             skin = 0.4 * room

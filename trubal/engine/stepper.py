@@ -145,6 +145,12 @@ def run_steps(max_steps, dt,
             max_drift2, stats[STAT_KINETIC] = advance_parallel(
                 pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
                 alpha, dt, lengths, strain_rate, drift, planar)
+        # a velocity gone non-finite shows in the kinetic energy even where no listed pair
+        # (and so no stress) would see it
+        if not np.isfinite(stats[STAT_KINETIC]):
+            steps += 1
+            status = STATUS_NONFINITE
+            break
         # the cell deforms with the same rates the spheres just followed
         gdot = 2.0 * strain_rate[3]
         shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt
