@@ -63,3 +63,16 @@ def test_print_after_a_setting_that_asks_for_a_rebuild_still_counts_contacts(tmp
                     err=io.StringIO()) == 0
     infos = [ln for ln in out.getvalue().splitlines() if "coordination" in ln]
     assert len(infos) == 2 and infos[0] == infos[1] and " contacts 0 " not in infos[1]
+
+
+def test_history_rows_stay_on_multiples_of_50_after_an_odd_cycle(tmp_path):
+    """A history every 50 cycles means cycles 50, 100, ...: a Cycle of 32 first does not shift
+    the later rows off those counts (nor drop them, as chunks 32 + 50 k would)."""
+    import csv
+    p = tmp_path / "h.dat"
+    p.write_text(small_deck(compaction=32, damping=False) + "c 250\nc 7\nc 100\n")
+    assert run_deck(str(p), options=Options(workdir=str(tmp_path)), out=io.StringIO(),
+                    err=io.StringIO()) == 0
+    cycles = [int(r["cycle"]) for r in csv.DictReader(open(tmp_path / "h.history.csv"))
+              if r["source"] == "cycle"]
+    assert cycles == list(range(50, 389, 50))

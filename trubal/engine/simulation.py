@@ -822,8 +822,9 @@ class Simulation:
         return dt, summary, packed[1]
 
     def cycle(self, n, targets=None, chunk_callback=None, interrupt=None, chunk=None):
-        """Run n steps.  ``chunk_callback(sim)`` runs after every chunk (of ``chunk`` steps);
-        ``interrupt()`` is polled there and a True stops the run at that step boundary."""
+        """Run n steps.  ``chunk_callback(sim)`` runs after every chunk: at each cycle count
+        that is a whole multiple of ``chunk``, and at the end; ``interrupt()`` is polled there
+        and a True stops the run at that step boundary."""
         targets = targets or {}
         if int(n) != n or n < 0:
             raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
@@ -865,13 +866,16 @@ class Simulation:
             fixity, walls, has_fixity = s.fixity, None, held
         done = 0
         chunk = chunk or n or 1
+        first = sc.cycle
         threaded = self._threaded_buffers() if s.count >= THREADED_FROM else None
         report = CycleReport(0, hertz=hertz_on)
         self.notes = []
         watch = _Watch()
         try:
             while done < n:
-                goal = min(n, done + chunk)
+                # chunk ends on whole multiples of chunk in the run's own cycle count, so a
+                # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
+                goal = min(n, done + chunk - (first + done) % chunk)
                 checkpoint = self._checkpoint()
                 while done < goal:
                     steps, status = run_steps(
