@@ -8,6 +8,7 @@ placeholder that the engine integration fills in.
 """
 
 import os
+import re
 import platform
 import sys
 import time
@@ -130,10 +131,14 @@ def warm_table():
         seq.append(s)
     seq = np.array(seq)
     out = []
-    for name, code, warm in (("thesis GS (cold)", M_THESIS, 0),
-                             ("conservative SOR (cold)", M_DIRECT, 0),
-                             ("conservative SOR (warm)", M_DIRECT, 1)):
-        params = default_params(warm=warm)
+    for name, code, warm, tol in (
+            ("thesis GS (cold)", M_THESIS, 0, 1e-8),
+            ("conservative SOR (cold)", M_DIRECT, 0, 1e-8),
+            ("conservative SOR (warm)", M_DIRECT, 1, 1e-8),
+            ("conservative SOR (warm, rescaled)", M_DIRECT, 2, 1e-8),
+            ("conservative SOR (warm, rescaled, TOL 1e-5: the engine's default)", M_DIRECT,
+             2, 1e-5)):
+        params = default_params(warm=warm, tol=tol)
         work = np.zeros(work_size(n))
         its = [pair_force(code, *s, n, params, work)[3] for s in seq]
         t = time_per_call(code, seq, n, params, work)
@@ -316,7 +321,8 @@ def main():
     L.append("\n![error vs cost](accuracy_lubrication.png)\n")
     L.append("## Lubrication: time per solve at 20 x 20, cold and warm\n")
     L.append("200 successive states drifting by about 1 % per step "
-             "(h0 from 0.3 to 0.2, rotation and approach).\n")
+             "(h0 from 0.3 to 0.2, rotation and approach); relative residual tolerance "
+             "1e-8 unless given.\n")
     L.append("| solver | µs/solve | mean sweeps |")
     L.append("|---|---|---|")
     for name, t, it in warm:
@@ -367,14 +373,13 @@ def main():
              "radii: " + ", ".join(f"R = {R:g}: {f:.3f}"
                                    for R, f in factor.items())
              + " (negative below R1 + R2 = 12.31).\n")
-    L.append("## Whole triaxial run: direct vs database\n")
-    L.append("<!-- ENGINE-INTEGRATION: to be filled by the lead once the "
-             "lubrication plugin runs inside the engine. -->\n")
-    L.append("*Pending: the comparison of complete drained triaxial runs "
-             "with the direct and database methods (the check the thesis "
-             "could not afford) will be added here after engine "
-             "integration.*\n")
     L.append(f"\n_Bench wall time: {time.time() - t_start:.0f} s._\n")
+    path = os.path.join(DOCS, "accuracy.md")
+    # the whole-run section belongs to bench/lubrication_triaxial.py: keep it as it is
+    if os.path.exists(path):
+        m = re.search(r"## Whole triaxial run.*?(?=\n## |\Z)", open(path).read(), re.S)
+        if m:
+            L.append(m.group(0).rstrip() + "\n")
     path = os.path.join(DOCS, "accuracy.md")
     with open(path, "w") as fh:
         fh.write("\n".join(L))

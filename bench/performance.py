@@ -28,7 +28,10 @@ def compacted(n):
     path = RESULTS / f"scene_{n}.sav"
     if path.exists():
         try:
-            return Simulation.from_snapshot(str(path))[0]
+            sim = Simulation.from_snapshot(str(path))[0]
+            # the list is built again with the present settings (the skin), not the saved ones
+            sim.scene.contacts.valid = False
+            return sim
         except Exception:
             pass
     from .__main__ import dense_scene

@@ -112,3 +112,11 @@ def test_critical_state_uses_only_settled_runs(tmp_path):
     assert res["coordination"][0] == pytest.approx(4.6)
     plot(rows, tmp_path / "c.png")
     assert (tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_set_values_are_typed_like_the_spec():
+    """--set VIS=1,0.02,x gives an integer, a float and a string, as TOML would, so result.json
+    and the tables carry the same types whether a value came from the spec or the command line."""
+    from trubal.sweep import _number
+    assert [_number(v) for v in ("1", "0.02", "-1e5", "direct")] == [1, 0.02, -1e5, "direct"]
+    assert isinstance(_number("1"), int) and isinstance(_number("-1e5"), float)

@@ -64,6 +64,16 @@ class SweepSpec:
         return grid
 
 
+def _number(text):
+    """A --set value as the spec's TOML would give it: an integer, a float, or the text."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def load_spec(path, overrides: dict | None = None) -> SweepSpec:
     path = Path(path)
     try:
@@ -293,7 +303,7 @@ def _command():
             name, sep, vals = a.partition("=")
             if not sep or not vals:
                 raise click.BadParameter(f"expected NAME=V1,V2 (got {a})", param_hint="--set")
-            overrides[name.strip()] = [v.strip() for v in vals.split(",")]
+            overrides[name.strip()] = [_number(v.strip()) for v in vals.split(",")]
         try:
             sp = load_spec(spec, overrides)
         except SweepError as e:
