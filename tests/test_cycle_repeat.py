@@ -111,12 +111,13 @@ def test_instability_in_a_later_chunk_keeps_that_chunk_start():
     sim = _collision()
     twin = _collision()
     with pytest.raises(InstabilityError, match="overlap") as e:
-        sim.cycle(200, chunk=4)
+        sim.cycle(200, chunk=5)
     kept = sim.scene.cycle
-    assert kept > 2 and kept % 4 == 2
+    # the run starts at cycle 2; chunks end on whole multiples of 5 in the cycle count
+    assert kept > 5 and kept % 5 == 0
     assert f"kept as it was at cycle {kept}" in str(e.value)
     assert f"at cycle {kept} " not in str(e.value), "the case should fail inside a chunk"
-    twin.cycle(kept - 2, chunk=4)
+    twin.cycle(kept - 2, chunk=5)
     _same(_state(sim), _state(twin))
 
 

@@ -99,6 +99,14 @@ def _fields(n):
     return m, nn, oP, oP + nn, oP + 2 * nn, oP + 3 * nn, oP + 4 * nn, oP + 5 * nn, oP + 6 * nn
 
 
+@njit(cache=True, inline="always")
+def _views(work, n):
+    """Nodes per side, nodes, and the fields p, E, W, N, S, D, B of work as arrays."""
+    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
+    return (m, nn, work[oP:oP + nn], work[oE:oE + nn], work[oW:oW + nn], work[oN:oN + nn],
+            work[oS:oS + nn], work[oD:oD + nn], work[oB:oB + nn])
+
+
 # the grid's geometry on the unit disc (field index after the W_FIELDS scratch fields); a pair
 # with disc radius r0 sees every length times r0
 G_RR = 0     # 4 fields: squared distance from the centre of the E, W, N, S face centres
@@ -203,14 +211,8 @@ def _assemble_scaled(n, r0, rstar, ac, h0, hmin, usx, usy, w, eta, work):
     """The conservative scheme's stencil for uniform entrainment velocity (usx, usy) from the
     shared geometry fields: the same equations as _assemble, without the per-node arms, square
     roots and divisions.  Returns (unknowns, |B|_2); the stencil is stored normalised."""
-    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
+    m, nn, _p, E, W, N, S, D, B = _views(work, n)
     og = _geometry(work, n)
-    E = work[oE:oE + nn]
-    W = work[oW:oW + nn]
-    N = work[oN:oN + nn]
-    S = work[oS:oS + nn]
-    D = work[oD:oD + nn]
-    B = work[oB:oB + nn]
     geo = work[og:og + W_GEOMETRY * nn]
     inv_r02 = 1.0 / (r0 * r0)
     half = 0.5 * r0 * r0 / rstar      # film h = h0 + half * (scaled rr)
@@ -416,14 +418,7 @@ def _gs_value(work, k, m, oP, oE, oW, oN, oS, oD, oB):
 @njit(cache=True)
 def _residual(work, n, project):
     """|L p - B|_2 over the unknowns, with the constraint p >= 0 where it is active."""
-    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
-    P = work[oP:oP + nn]
-    E = work[oE:oE + nn]
-    W = work[oW:oW + nn]
-    N = work[oN:oN + nn]
-    S = work[oS:oS + nn]
-    D = work[oD:oD + nn]
-    B = work[oB:oB + nn]
+    m, nn, P, E, W, N, S, D, B = _views(work, n)
     one = np.uint64(1)
     um = np.uint64(m)
     acc = 0.0
@@ -474,22 +469,15 @@ def _solve_sor(work, n, omega, project, tol, bnorm, max_iter):
     estimate of the residual; only when that estimate is below tol is the true residual
     computed (one matrix product), and the solve stops when the true one is below tol too.
     Each row's unknowns are one run of nodes (the disc is convex): the sweeps visit only those."""
-    m, nn, oP, oE, oW, oN, oS, oD, oB = _fields(n)
+    m, nn, P, E, W, N, S, D, B = _views(work, n)
     lo = np.zeros(m, np.int64)
     hi = np.zeros(m, np.int64)
     for i in range(m):
         for j in range(m):
-            if work[oD + i * m + j] != 0.0:
+            if D[i * m + j] != 0.0:
                 if hi[i] == 0:
                     lo[i] = j
                 hi[i] = j + 1
-    P = work[oP:oP + nn]
-    E = work[oE:oE + nn]
-    W = work[oW:oW + nn]
-    N = work[oN:oN + nn]
-    S = work[oS:oS + nn]
-    D = work[oD:oD + nn]
-    B = work[oB:oB + nn]
     # unsigned indices: numba then drops its negative-index test, which made the sweep 2.4x
     # slower (an unknown's neighbours k +- 1, k +- m are always on the grid)
     one = np.uint64(1)
