@@ -141,7 +141,9 @@ def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
         fz = squeeze_force(r1, r2, h0, w, eta, hmin, params[P_HMAX], True)
         return fz, ST_OUT_OF_TABLE
     if c_ratio == 0.0:
-        if h0 >= hmin and hq >= hmin:
+        if r1 == rref and r2 == rref:
+            c_ratio = 1.0      # the table's own pair: the two coefficients are the same number
+        elif h0 >= hmin and hq >= hmin:
             # both films spherical: c = 6 pi eta R*^2/h (d/(h+d))^2 with d = r0^2/(2 R*),
             # and R*^2/h0 over R*_ref^2/hq is s, so the ratio needs no full coefficient
             r0 = 0.25 * (r1 + r2)
