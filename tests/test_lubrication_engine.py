@@ -227,3 +227,82 @@ def test_direct_results_do_not_depend_on_thread_count_and_fields_follow_rebuilds
     for a, b in zip(*results):
         assert np.array_equal(a, b)
 
+
+
+def _lubricated_sample(method):
+    """The 35-sphere sample (radii 4 and 6: both the table's scaling and unequal pairs),
+    sheared with a pore fluid."""
+    ses = Session(io.StringIO(), io.StringIO(), Options())
+    for line in small_deck(compaction=600).splitlines():
+        ses.execute(line)
+    ses.execute(f"vis 0.5 method {method}" + (" grid 8" if method == "direct" else ""))
+    ses.execute("grid 0 0 -1e-3 0 0 0")
+    ses.execute("c 40")
+    return ses.sim
+
+
+@pytest.mark.parametrize("method", ["closed", "database", "direct"])
+def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(method):
+    """Small scenes run the fluid's phase 1 on other threads beside the serial contact pass.
+    Whatever the number of lanes, the contact results and every pair's fluid force equal
+    those of the two passes run one after the other (bit for bit)."""
+    from trubal.engine.contact import contact_pass
+    from trubal.engine.lubrication_pass import contact_and_pair_forces, pair_forces
+    sim = _lubricated_sample(method)
+    sc, s, c, cell, mat = (sim.scene, sim.scene.spheres, sim.scene.contacts, sim.scene.cell,
+                           sim.scene.materials)
+    params, work = sim._lubrication_arrays()
+    lub = sc.lubrication
+    dt = sim.time_step()
+    npairs = c.first.shape[0]
+    none = np.zeros(0, np.int64)
+
+    def contact_args():
+        return (s.position, s.velocity, s.angular_velocity, s.radius, s.surface_type, c.first,
+                c.second, c.shear_force.copy(), c.normal_force.copy(), c.sliding.copy(),
+                mat.normal_stiffness, mat.shear_stiffness, mat.friction, 0.0, s.mass, none,
+                none, cell.lengths, cell.shear_step, cell.strain_rate, dt,
+                np.zeros_like(s.force), np.zeros_like(s.moment), np.zeros((3, 3)), None)
+
+    lub_args = (float(lub.viscosity), int(lub.method), int(lub.grid), params)
+    ref_c = contact_args()
+    counts = contact_pass(*ref_c)
+    ref = (np.empty(npairs), np.empty(npairs, np.int64), np.empty((npairs, 9)))
+    pair_forces(s.position, s.velocity, s.angular_velocity, s.radius, c.first, c.second,
+                cell.lengths, cell.shear_step, cell.strain_rate, *lub_args, work.copy(), *ref)
+    assert np.sum(ref[1] >= 0) > 10
+    for lanes in (1, 2, 3, 7, 64):
+        got_c = contact_args()
+        got = (np.empty(npairs), np.empty(npairs, np.int64), np.empty((npairs, 9)))
+        result = np.zeros(3)
+        contact_and_pair_forces(*got_c, *lub_args, work.copy(), lanes, *got, result)
+        assert tuple(result) == (counts[0], counts[1], counts[2])
+        for a, b in zip(ref_c[7:10] + ref_c[21:24], got_c[7:10] + got_c[21:24]):
+            assert np.array_equal(a, b)
+        active = ref[1] >= 0
+        assert np.array_equal(ref[1], got[1])
+        assert np.array_equal(ref[0][active], got[0][active])
+        assert np.array_equal(ref[2][active], got[2][active])
+
+
+def test_engine_entrainment_is_the_local_frame_formula():
+    """The pass computes the entrainment speed |U| as a vector in the cell's axes; it must
+    equal the look-up's formula in the pair's local frame (dbkernel.db_lookup)."""
+    from trubal.engine.lubrication_pass import _entrainment, _local_motion
+    rng = np.random.default_rng(5)
+    pos = np.zeros((2, 3))
+    radius = np.array([10.0, 15.0])
+    rate = np.array([1e-3, -2e-3, 5e-4, 3e-4])
+    for _ in range(50):
+        d = rng.normal(size=3)
+        n = d / np.linalg.norm(d)
+        d = n * 25.3
+        vel = rng.normal(size=(2, 3))
+        ang = rng.normal(size=(2, 3))
+        w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, ang, 0, 1, *n, *d, rate)
+        fr = (radius[1] - radius[0]) / radius.sum()
+        uxs = radius[0] * wy1 - radius[1] * wy2 + fr * ux
+        uys = -radius[0] * wx1 + radius[1] * wx2 + fr * uy
+        w2, u = _entrainment(vel, ang, radius, 0, 1, *n, *d, rate)
+        assert w2 == pytest.approx(w, rel=1e-12, abs=1e-12)
+        assert u == pytest.approx(np.hypot(uxs, uys), rel=1e-12)

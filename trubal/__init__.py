@@ -39,3 +39,18 @@ def _compiled_kernel_cache():
 
 
 _compiled_kernel_cache()
+
+
+def _thread_wake_up():
+    """Let numba's OpenMP worker threads spin briefly between parallel regions.
+
+    A step runs parallel and serial parts in turn, some tens of microseconds apart.  Left to
+    itself, libgomp here counts numba's pool as more threads than CPUs and puts idle workers to
+    sleep almost at once, so every parallel region paid a wake-up: the 300-sphere lubricated
+    triaxial ran at 198 us per step, and at 179 with the workers spinning.  300,000 spins
+    (libgomp's documented default, well under a millisecond) are set unless the user chose."""
+    import os
+    os.environ.setdefault("GOMP_SPINCOUNT", "300000")
+
+
+_thread_wake_up()

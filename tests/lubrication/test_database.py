@@ -18,16 +18,42 @@ def test_table_shape_and_no_capped_solves(lub_db):
 
 
 def test_exact_at_nodes(lub_db):
-    hs, ws, txs, tys = lub_db.axes()
+    # the look-up turns the pair's frame about the line of centres so that its entrainment
+    # velocity lies along one table axis: states on that axis hit the nodes exactly
+    hs, ws, txs, _ = lub_db.axes()
     rng = np.random.default_rng(7)
     for _ in range(25):
-        i, j, k, l = (rng.integers(len(a)) for a in (hs, ws, txs, tys))
-        direct = solve_pair(h0=hs[i], w=ws[j], wx2=txs[k], wy2=tys[l],
-                            grid=20).fz
-        got, st = lub_db.lookup(10.0, 10.0, hs[i], ws[j], wx2=txs[k],
-                                wy2=tys[l])
+        i, j, k = (rng.integers(len(a)) for a in (hs, ws, txs))
+        direct = solve_pair(h0=hs[i], w=ws[j], wx2=txs[k], grid=20).fz
+        got, st = lub_db.lookup(10.0, 10.0, hs[i], ws[j], wx2=txs[k])
         assert st == 0
         assert got == pytest.approx(direct, rel=1e-9, abs=1e-9)
+
+
+def test_lookup_does_not_depend_on_the_frame_about_the_line_of_centres(lub_db):
+    """The film is axisymmetric: the force depends on the entrainment speed, not on its
+    direction.  The look-up gives the same number for any turn of the frame (to rounding),
+    and the direct solver agrees with it to its Cartesian grid's orientation error (up to
+    4.5 % at 20 x 20 for the lift of a rolling pair, nothing for pure squeeze)."""
+    hs, ws, txs, _ = lub_db.axes()
+    rng = np.random.default_rng(8)
+    for _ in range(12):
+        i, j, k = rng.integers(len(hs)), rng.integers(len(ws)), rng.integers(1, len(txs))
+        on_axis, _ = lub_db.lookup(10.0, 10.0, hs[i], ws[j], wx2=txs[k])
+        for angle in rng.uniform(0.0, 2.0 * np.pi, 3):
+            wx, wy = txs[k] * np.cos(angle), txs[k] * np.sin(angle)
+            turned, st = lub_db.lookup(10.0, 10.0, hs[i], ws[j], wx2=wx, wy2=wy)
+            assert st == 0
+            assert turned == pytest.approx(on_axis, rel=1e-12, abs=1e-12)
+            direct = solve_pair(h0=hs[i], w=ws[j], wx2=wx, wy2=wy, grid=20).fz
+            # (the 20 x 20 solve of a turned lift state differs by up to 4.5 %)
+            assert turned == pytest.approx(direct, rel=6e-2, abs=1e-2)
+        # a sliding centre (unequal radii) turns the same way
+        a, _ = lub_db.lookup(10.0, 15.0, hs[i], ws[j], ux=0.1, wx2=txs[k])
+        c, s = np.cos(1.0), np.sin(1.0)
+        b, _ = lub_db.lookup(10.0, 15.0, hs[i], ws[j], ux=0.1 * c, uy=0.1 * s,
+                             wx2=txs[k] * c, wy2=txs[k] * s)
+        assert b == pytest.approx(a, rel=1e-12, abs=1e-12)
 
 
 def test_exact_along_w_for_pure_squeeze(lub_db):
@@ -122,3 +148,29 @@ def test_cache_roundtrip_and_checksum(tmp_path):
     data["values"] = data["values"] * 1.01
     np.savez(path, **data)
     assert dbm.load(path, spec) is None                    # bad checksum
+
+
+def test_interpolation_is_the_thesis_first_order_rule(lub_db):
+    """Eq. 4.27, written out here in numpy: the value at the nearest node plus, along each
+    axis, the slope towards the other end of the interval times the distance from the node."""
+    from trubal.lubrication.dbkernel import table_interp
+    axes = lub_db.axes()
+    values = lub_db.values
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        state = [rng.uniform(a[0], a[-1]) for a in axes]
+        near, other = [], []
+        for v, a in zip(state, axes):
+            k = int(np.argmin(np.abs(a - v)))
+            m = k + 1 if (v >= a[k] and k + 1 < len(a)) or k == 0 else k - 1
+            near.append(k)
+            other.append(m)
+        f1 = values[tuple(near)]
+        expect = f1
+        for ax, (v, a) in enumerate(zip(state, axes)):
+            idx = list(near)
+            idx[ax] = other[ax]
+            expect += (values[tuple(idx)] - f1) * (v - a[near[ax]]) / (a[other[ax]] - a[near[ax]])
+        got, clamped = table_interp(lub_db.packed(), *state)
+        assert not clamped
+        assert got == pytest.approx(expect, rel=1e-12, abs=1e-12 * np.abs(values).max())

@@ -37,13 +37,13 @@ trubal.engine.simulation.Simulation.lubrication_measure), the chunks' scratch, t
 import numba as nb
 import numpy as np
 
-from ..lubrication.closed_form import (implicit_normal_gap_update, squeeze_coefficient,
-                                       squeeze_force)
+from ..lubrication.closed_form import (implicit_normal_gap_update, squeeze_coefficient)
 from ..lubrication.constants import (CAV_NONE, M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS,
-                                     P_CAV, P_HMAX, P_HMIN, P_WARM, ST_CAP, ST_OK,
+                                     P_CAV, P_DB_SCALING, P_HMAX, P_HMIN, P_WARM, ST_CAP, ST_OK,
                                      ST_OUT_OF_TABLE, W_HEADER, work_size)
-from ..lubrication.dbkernel import db_lookup
+from ..lubrication.dbkernel import similarity_lookup, thesis_lookup
 from ..lubrication.reynolds import pair_force
+from .contact import contact_pass
 from .periodic import branch_vector
 
 IMPLICIT_ABOVE = 0.5   # c dt / m_share above which the squeeze is integrated implicitly
@@ -149,7 +149,28 @@ def _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
 
 
 @nb.njit(cache=True, inline="always")
-def _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, sweeps):
+def _entrainment(vel, angvel, radius, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
+    """(dh0/dt, |U|): the approach rate and the entrainment speed of the consistent kinematics,
+    U = f v_t - n x (R_i omega_i - R_j omega_j) with f = (R_j - R_i)/(R_i + R_j), the vector
+    form of the local components in dbkernel.db_lookup (no frame needs building)."""
+    vx = vel[j, 0] - vel[i, 0] + strain_rate[0] * dx + 2.0 * strain_rate[3] * dy
+    vy = vel[j, 1] - vel[i, 1] + strain_rate[1] * dy
+    vz = vel[j, 2] - vel[i, 2] + strain_rate[2] * dz
+    w = vx * nx + vy * ny + vz * nz
+    ri = radius[i]
+    rj = radius[j]
+    fr = (rj - ri) / (ri + rj)
+    ox = ri * angvel[i, 0] - rj * angvel[j, 0]
+    oy = ri * angvel[i, 1] - rj * angvel[j, 1]
+    oz = ri * angvel[i, 2] - rj * angvel[j, 2]
+    ux = fr * (vx - w * nx) - (ny * oz - nz * oy)
+    uy = fr * (vy - w * ny) - (nz * ox - nx * oz)
+    uz = fr * (vz - w * nz) - (nx * oy - ny * ox)
+    return w, np.sqrt(ux * ux + uy * uy + uz * uz)
+
+
+@nb.njit(cache=True, inline="always")
+def _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, coefficient):
     geo[p, 0] = nx
     geo[p, 1] = ny
     geo[p, 2] = nz
@@ -158,19 +179,19 @@ def _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, sweeps):
     geo[p, 5] = dz
     geo[p, 6] = h0
     geo[p, 7] = w
-    geo[p, 8] = sweeps
+    geo[p, 8] = coefficient
 
 
 @nb.njit(cache=True)
-def _closed_forces(pos, vel, radius, first, second, lengths, shear_step, strain_rate, eta,
-                   params, fz_out, st_out, geo):
-    """Phase 1 of the closed-form method: only the approach speed matters."""
+def _closed_forces(lo, hi, pos, vel, radius, first, second, lengths, shear_step, strain_rate,
+                   eta, params, fz_out, st_out, geo):
+    """Phase 1 of the closed-form method over pairs lo..hi: only the approach speed matters."""
     hmax = params[P_HMAX]
     hmin = params[P_HMIN]
     cavitation = int(params[P_CAV]) != CAV_NONE
-    for p in range(first.shape[0]):
-        i = first[p]
-        j = second[p]
+    for p in range(lo, hi):
+        i = np.uint64(first[p])
+        j = np.uint64(second[p])
         st_out[p] = -1
         fz_out[p] = 0.0
         near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
@@ -179,44 +200,52 @@ def _closed_forces(pos, vel, radius, first, second, lengths, shear_step, strain_
         inv = 1.0 / dist
         nx, ny, nz = dx * inv, dy * inv, dz * inv
         w = _normal_rate(vel, i, j, nx, ny, nz, dx, dy, dz, strain_rate)
-        fz_out[p] = squeeze_force(radius[i], radius[j], h0, w, eta, hmin, hmax, cavitation)
+        coef = squeeze_coefficient(radius[i], radius[j], h0, eta, hmin)
+        # squeeze_force: c V, or none for a separating pair with cavitation
+        fz_out[p] = coef * -w if (w < 0.0 or not cavitation) else 0.0
         st_out[p] = ST_OK
-        _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, 0)
+        _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, coef)
 
 
-@nb.njit(cache=True, parallel=True)
-def _table_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
-                  eta, params, table, fz_out, st_out, geo):
-    """Phase 1 of the database method: one table look-up per pair (parallel over fixed chunks
-    of the list: the look-ups are two thirds of the method's cost)."""
+@nb.njit(cache=True)
+def _table_forces(lo, hi, pos, vel, angvel, radius, first, second, lengths, shear_step,
+                  strain_rate, eta, params, table, fz_out, st_out, geo):
+    """Phase 1 of the database method over pairs lo..hi: one table look-up per pair."""
     hmax = params[P_HMAX]
-    npairs = first.shape[0]
-    per = (npairs + N_CHUNKS - 1) // N_CHUNKS
-    for c in nb.prange(N_CHUNKS):
-        for p in range(c * per, min(npairs, (c + 1) * per)):
-            i = first[p]
-            j = second[p]
-            st_out[p] = -1
-            fz_out[p] = 0.0
-            near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
-            if not near:
-                continue
-            inv = 1.0 / dist
-            nx, ny, nz = dx * inv, dy * inv, dz * inv
-            w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy,
-                                                          dz, strain_rate)
-            fz, st = db_lookup(table, radius[i], radius[j], h0, w, ux, uy, wx1, wy1, wx2, wy2,
-                               eta, params)
-            fz_out[p] = fz
-            st_out[p] = st
-            _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, 0)
+    hmin = params[P_HMIN]
+    thesis = int(params[P_DB_SCALING]) == 1
+    for p in range(lo, hi):
+        i = np.uint64(first[p])
+        j = np.uint64(second[p])
+        st_out[p] = -1
+        fz_out[p] = 0.0
+        near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+        if not near:
+            continue
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        # the squeeze coefficient serves the look-up's radius scaling and the implicit test
+        c_unit = squeeze_coefficient(radius[i], radius[j], h0, 1.0, hmin)
+        if thesis:
+            w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz,
+                                                          dx, dy, dz, strain_rate)
+            fz, st = thesis_lookup(table, radius[i], radius[j], h0, w, abs(wx2 - wx1),
+                                   abs(wy2 - wy1), eta, hmin)
+        else:
+            w, u = _entrainment(vel, angvel, radius, i, j, nx, ny, nz, dx, dy, dz,
+                                strain_rate)
+            fz, st = similarity_lookup(table, radius[i], radius[j], h0, w, u, eta, hmin,
+                                       c_unit)
+        fz_out[p] = fz
+        st_out[p] = st
+        _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, eta * c_unit)
 
 
-@nb.njit(cache=True, parallel=True)
-def _solver_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
-                   eta, method, grid, params, work, fz_out, st_out, geo):
-    """Phase 1 of the direct and thesis methods (parallel over fixed chunks of the list, each
-    with its own scratch): one Reynolds solve per pair, warm-started from the pair's field."""
+@nb.njit(cache=True)
+def _solver_forces(lo, hi, lane, pos, vel, angvel, radius, first, second, lengths, shear_step,
+                   strain_rate, eta, method, grid, params, work, fz_out, st_out, geo):
+    """Phase 1 of the direct and thesis methods over pairs lo..hi, with the scratch of lane
+    ``lane``: one Reynolds solve per pair, warm-started from the pair's field."""
     hmax = params[P_HMAX]
     npairs = first.shape[0]
     nchunk = int(work[LW_CHUNKS])
@@ -226,70 +255,159 @@ def _solver_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
     warm = method == M_DIRECT and slot > 0 and int(work[LW_PAIRS]) == npairs \
         and params[P_WARM] != 0.0
     nn = (grid + 1) * (grid + 1)
-    per = (npairs + nchunk - 1) // nchunk
-    for c in nb.prange(nchunk):
-        mwork = work[LW_HEADER + c * scratch:LW_HEADER + (c + 1) * scratch]
-        for p in range(c * per, min(npairs, (c + 1) * per)):
-            i = first[p]
-            j = second[p]
-            st_out[p] = -1
-            fz_out[p] = 0.0
-            near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
-            if not near:
-                if warm:
-                    work[store + p * slot] = 0.0
-                continue
-            inv = 1.0 / dist
-            nx, ny, nz = dx * inv, dy * inv, dz * inv
-            w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy,
-                                                          dz, strain_rate)
+    hmin = params[P_HMIN]
+    mwork = work[LW_HEADER + lane * scratch:LW_HEADER + (lane + 1) * scratch]
+    for p in range(lo, hi):
+        i = np.uint64(first[p])
+        j = np.uint64(second[p])
+        st_out[p] = -1
+        fz_out[p] = 0.0
+        near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+        if not near:
             if warm:
-                # the pair's own field from the previous step (the frame turns with the pair
-                # by a tiny angle per step: the field is a start value only)
-                a = store + p * slot
-                mwork[0] = grid
-                mwork[1] = work[a + 1]
-                mwork[2] = work[a]
-                for k in range(nn):
-                    mwork[W_HEADER + k] = work[a + 2 + k]
-            else:
-                mwork[2] = 0.0
-            fz, _fx, _fy, it, _res, st = pair_force(method, radius[i], radius[j], h0, w, ux, uy,
-                                                     wx1, wy1, wx2, wy2, eta, grid, params,
-                                                     mwork)
-            if warm:
-                a = store + p * slot
-                work[a] = mwork[2]
-                work[a + 1] = mwork[1]
-                for k in range(nn):
-                    work[a + 2 + k] = mwork[W_HEADER + k]
-            fz_out[p] = fz
-            st_out[p] = st
-            _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, it)
+                work[store + p * slot] = 0.0
+            continue
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy,
+                                                      dz, strain_rate)
+        if warm:
+            # the pair's own field from the previous step (the frame turns with the pair
+            # by a tiny angle per step: the field is a start value only)
+            a = store + p * slot
+            mwork[0] = grid
+            mwork[1] = work[a + 1]
+            mwork[2] = work[a]
+            for k in range(nn):
+                mwork[W_HEADER + k] = work[a + 2 + k]
+        else:
+            mwork[2] = 0.0
+        fz, _fx, _fy, it, _res, st = pair_force(method, radius[i], radius[j], h0, w, ux, uy,
+                                                 wx1, wy1, wx2, wy2, eta, grid, params,
+                                                 mwork)
+        if warm:
+            a = store + p * slot
+            work[a] = mwork[2]
+            work[a + 1] = mwork[1]
+            for k in range(nn):
+                work[a + 2 + k] = mwork[W_HEADER + k]
+        fz_out[p] = fz
+        st_out[p] = st
+        _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w,
+              squeeze_coefficient(radius[i], radius[j], h0, eta, hmin))
+
+
+@nb.njit(cache=True)
+def pair_forces_range(lo, hi, lane, pos, vel, angvel, radius, first, second, lengths,
+                      shear_step, strain_rate, eta, method, grid, params, work, fz_out, st_out,
+                      geo):
+    """Phase 1 over pairs lo..hi (lane: which scratch of the work array a solver may use):
+    each pair's fluid force fz_out, status st_out (-1: beyond HMAX) and what phase 2 needs of
+    it in geo.  Pairs are independent of each other: how the list is split among lanes
+    changes nothing in the results."""
+    if method == M_DIRECT or method == M_THESIS:
+        _solver_forces(lo, hi, lane, pos, vel, angvel, radius, first, second, lengths,
+                       shear_step, strain_rate, eta, method, grid, params, work, fz_out, st_out,
+                       geo)
+    elif method == M_DATABASE:
+        _table_forces(lo, hi, pos, vel, angvel, radius, first, second, lengths, shear_step,
+                      strain_rate, eta, params, work[LW_HEADER:], fz_out, st_out, geo)
+    else:
+        _closed_forces(lo, hi, pos, vel, radius, first, second, lengths, shear_step,
+                       strain_rate, eta, params, fz_out, st_out, geo)
+
+
+@nb.njit(cache=True, parallel=True)
+def pair_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
+                eta, method, grid, params, work, fz_out, st_out, geo):
+    """Phase 1 over the whole list, in parallel over N_CHUNKS fixed pieces."""
+    npairs = first.shape[0]
+    per = (npairs + N_CHUNKS - 1) // N_CHUNKS
+    for c in nb.prange(N_CHUNKS):
+        pair_forces_range(c * per, min(npairs, (c + 1) * per), c, pos, vel, angvel, radius,
+                          first, second, lengths, shear_step, strain_rate, eta, method, grid,
+                          params, work, fz_out, st_out, geo)
+
+
+@nb.njit(cache=True, inline="always")
+def _contact_cost(method):
+    """Cost of a pair in the contact pass relative to one in phase 1 (measured at N = 300):
+    sets how much of phase 1 the lane that runs the contact pass takes on as well."""
+    if method == M_CLOSED:
+        return 1.0
+    if method == M_DATABASE:
+        return 0.55
+    return 0.0     # a Reynolds solve costs a thousand contact pairs
+
+
+@nb.njit(cache=True, parallel=True)
+def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, second,
+                            shear_force, normal_force, sliding, kn_table, ks_table, mu_table,
+                            beta, mass, count_prev, count_next, lengths, shear_step,
+                            strain_rate, dt, force, moment, stress_sum, hertz,
+                            eta, method, grid, params, work, lanes, fz_out, st_out, geo,
+                            result):
+    """The serial contact pass and phase 1 at once, on separate threads (small scenes, whose
+    contact pass runs on one thread): neither reads what the other writes, so the split
+    among lanes changes nothing in the results, only the time.  Lane 0 runs the contact pass
+    and the first ``lead`` pairs of phase 1, the other lanes share the rest; ``lanes``: the
+    number of threads (at most N_CHUNKS are used).  ``result`` gets the contact pass's
+    (contacts, sliding, worst overlap)."""
+    npairs = first.shape[0]
+    lanes = min(max(lanes, 1), N_CHUNKS)
+    lead = npairs
+    per = 0
+    if lanes > 1:
+        share = 1.0 - _contact_cost(method) * (lanes - 1)
+        lead = int(npairs * share / lanes) if share > 0.0 else 0
+        per = (npairs - lead + lanes - 2) // (lanes - 1)
+    for lane in nb.prange(lanes):
+        if lane == 0:
+            n_c, n_s, worst = contact_pass(
+                pos, vel, angvel, radius, surface_type, first, second, shear_force,
+                normal_force, sliding, kn_table, ks_table, mu_table, beta, mass, count_prev,
+                count_next, lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
+                hertz)
+            result[0] = n_c
+            result[1] = n_s
+            result[2] = worst
+            lo = 0
+            hi = lead
+        else:
+            lo = min(npairs, lead + (lane - 1) * per)
+            hi = min(npairs, lo + per)
+        pair_forces_range(lo, hi, lane, pos, vel, angvel, radius, first, second, lengths,
+                          shear_step, strain_rate, eta, method, grid, params, work, fz_out,
+                          st_out, geo)
 
 
 @nb.njit(cache=True)
 def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
                      strain_rate, dt, eta, method, grid, params, work, lub_share,
                      force, stress_sum):
-    """Add the fluid forces of one step.  ``lub_share``: scratch of one float per sphere.
+    """Add the fluid forces of one step (phase 1 in parallel chunks, then phase 2).
+    ``lub_share``: scratch of one float per sphere.
 
     Returns (active pairs, iteration-cap hits, out-of-table look-ups, implicit updates)."""
-    hmax = params[P_HMAX]
-    hmin = params[P_HMIN]
     npairs = first.shape[0]
     fz_all = np.empty(npairs)
     st_all = np.empty(npairs, np.int64)
     geo = np.empty((npairs, 9))
-    if method == M_DIRECT or method == M_THESIS:
-        _solver_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
-                       strain_rate, eta, method, grid, params, work, fz_all, st_all, geo)
-    elif method == M_DATABASE:
-        _table_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
-                      strain_rate, eta, params, work[LW_HEADER:], fz_all, st_all, geo)
-    else:
-        _closed_forces(pos, vel, radius, first, second, lengths, shear_step, strain_rate, eta,
-                       params, fz_all, st_all, geo)
+    pair_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
+                eta, method, grid, params, work, fz_all, st_all, geo)
+    return apply_pair_forces(radius, mass, first, second, dt, eta, method, params, work,
+                             lub_share, force, stress_sum, fz_all, st_all, geo)
+
+
+@nb.njit(cache=True)
+def apply_pair_forces(radius, mass, first, second, dt, eta, method, params, work, lub_share,
+                      force, stress_sum, fz_all, st_all, geo):
+    """Phase 2: the implicit update where the squeeze is stiff, then the forces on the
+    spheres and their stress, in list order.  Returns (active pairs, iteration-cap hits,
+    out-of-table look-ups, implicit updates)."""
+    hmax = params[P_HMAX]
+    hmin = params[P_HMIN]
+    npairs = first.shape[0]
     # phase 2 (serial, list order): each pair's share of its spheres' masses (from the number
     # of lubricated pairs of each sphere this step), then the implicit update and the forces
     share = lub_share
@@ -308,13 +426,12 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
     fsum = 0.0
     fmax = 0.0
     s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
-    k_bound = 6.0 * np.pi * eta
     for p in range(npairs):
         st = st_all[p]
         if st < 0:
             continue
-        i = first[p]
-        j = second[p]
+        i = np.uint64(first[p])
+        j = np.uint64(second[p])
         ri = radius[i]
         rj = radius[j]
         h0 = geo[p, 6]
@@ -325,18 +442,9 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
         if st & ST_OUT_OF_TABLE:
             n_out += 1
         m_share = 1.0 / (share[i] + share[j])
-        # implicit where c dt > IMPLICIT_ABOVE m_share; on a spherical film c is at most
-        # 6 pi eta R*^2 / h0, which settles most pairs without the full coefficient
-        implicit = False
-        if h0 >= hmin:
-            rstar = ri * rj / (ri + rj)
-            if k_bound * rstar * rstar / h0 * dt > IMPLICIT_ABOVE * m_share:
-                implicit = squeeze_coefficient(ri, rj, h0, eta, hmin) * dt > \
-                    IMPLICIT_ABOVE * m_share
-        else:
-            implicit = squeeze_coefficient(ri, rj, h0, eta, hmin) * dt > IMPLICIT_ABOVE * m_share
+        coef = geo[p, 8]      # the pair's squeeze coefficient c, from phase 1
         nx, ny, nz = geo[p, 0], geo[p, 1], geo[p, 2]
-        if implicit:
+        if coef * dt > IMPLICIT_ABOVE * m_share:
             n_implicit += 1
             w = geo[p, 7]
             a_other = ((force[j, 0] * nx + force[j, 1] * ny + force[j, 2] * nz) / mass[j]
@@ -348,7 +456,7 @@ def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, she
                 # the method's force beyond the squeeze (rotation, sliding); a shortfall (a
                 # coarse grid, a look-up clamped at the table's edge) is not taken off the
                 # exact squeeze impulse
-                extra = fz - squeeze_force(ri, rj, h0, w, eta, hmin, hmax, True)
+                extra = fz - (coef * -w if w < 0.0 else 0.0)
                 if extra > 0.0:
                     # ... and the excess may at most remove the approach left after the
                     # squeeze impulse, never turn it into separation

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from . import neighbors
@@ -849,8 +850,9 @@ class Simulation:
         gravity = sc.gravity if gravity_on else None
         if lub.viscosity > 0.0:
             lub_params, lub_work = self._lubrication_arrays()
+            # (the thread count is read here: numba cannot cache a kernel that asks for it)
             lubrication = (float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
-                           lub_work)
+                           numba.get_num_threads(), lub_work)
         else:
             lubrication = None
         mat = sc.materials
@@ -899,7 +901,7 @@ class Simulation:
                         if threaded is not None:   # the buffers follow the list
                             threaded = self._threaded_buffers()
                         if lubrication is not None:   # the work array follows the list
-                            lubrication = lubrication[:4] + (self._lubrication_arrays()[1],)
+                            lubrication = lubrication[:5] + (self._lubrication_arrays()[1],)
                         continue
                     if status == STATUS_DONE:
                         continue

@@ -17,7 +17,7 @@ import numpy as np
 from .contact import (contact_pass, contact_pass_parallel, gather_pair_forces,
                       reduce_chunk_stats)
 from .gravity import add_gravity
-from .lubrication_pass import lubrication_pass
+from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .motion import advance, advance_parallel
 from .periodic import wrap_positions, wrap_positions_parallel
 from .servo import servo_update
@@ -54,7 +54,8 @@ def run_steps(max_steps, dt,
               skin, pair_reach, overlap_limit, stress, stats, lubrication, hertz=None,
               walls=None, threaded=None):
     """``gravity``: None or the acceleration (3,); ``lubrication``: None or the tuple
-    (viscosity, method, grid, params, work) of lubrication_pass; ``hertz``: None for the
+    (viscosity, method, grid, params, lanes, work) of lubrication_pass (lanes: the number of
+    threads that share the contact pass and the fluid's phase 1); ``hertz``: None for the
     linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
     params) of walls.wall_update; ``threaded``: None for the serial passes, else the
@@ -74,7 +75,13 @@ def run_steps(max_steps, dt,
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
+    # lubrication: per-pair results of phase 1 (the list does not change within this call)
+    npairs = first.shape[0] if lubrication is not None else 0
     lub_share = np.zeros(n if lubrication is not None else 0)
+    lub_fz = np.empty(npairs)
+    lub_st = np.empty(npairs, np.int64)
+    lub_geo = np.empty((npairs, 9))
+    contact_result = np.zeros(3)
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
@@ -82,7 +89,20 @@ def run_steps(max_steps, dt,
         moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
         shear_step = cell_scalars[CELL_SHEAR_STEP]
-        if threaded is None:
+        if threaded is None and lubrication is not None:
+            # the fluid's phase 1 runs beside the serial contact pass, on the other threads
+            lub_eta, lub_method, lub_grid, lub_params, lub_lanes, lub_work = lubrication
+            contact_and_pair_forces(
+                pos, vel, angvel, radius, surface_type, first, second,
+                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz,
+                lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
+                lub_geo, contact_result)
+            n_c = int(contact_result[0])
+            n_s = int(contact_result[1])
+            worst = contact_result[2]
+        elif threaded is None:
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
@@ -104,11 +124,14 @@ def run_steps(max_steps, dt,
         if gravity is not None:
             add_gravity(force, mass, gravity)
         if lubrication is not None:
-            lub_eta, lub_method, lub_grid, lub_params, lub_work = lubrication
-            n_l, n_cap, n_out, n_imp = lubrication_pass(
-                pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
-                strain_rate, dt, lub_eta, lub_method, lub_grid, lub_params, lub_work,
-                lub_share, force, stress_sum)
+            lub_eta, lub_method, lub_grid, lub_params, lub_lanes, lub_work = lubrication
+            if threaded is not None:
+                pair_forces(pos, vel, angvel, radius, first, second, lengths, shear_step,
+                            strain_rate, lub_eta, lub_method, lub_grid, lub_params, lub_work,
+                            lub_fz, lub_st, lub_geo)
+            n_l, n_cap, n_out, n_imp = apply_pair_forces(
+                radius, mass, first, second, dt, lub_eta, lub_method, lub_params, lub_work,
+                lub_share, force, stress_sum, lub_fz, lub_st, lub_geo)
             stats[STAT_LUB_PAIRS] = n_l
             stats[STAT_LUB_CAP] += n_cap
             stats[STAT_LUB_OUT] += n_out

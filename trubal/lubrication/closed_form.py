@@ -65,22 +65,29 @@ def squeeze_coefficient(r1, r2, h0, eta, hmin):
     Spherical film (h0 >= hmin), exact for p = 0 at r0:
         c = 6 pi eta R*^2 / h0 * (1 - h0/hb)^2,  hb = h0 + r0^2/(2 R*)
     Flattened film (h0 < hmin): Stefan disc of radius ac and film hmin in
-    series with the spherical annulus, see docs/lubrication.md.
+    series with the spherical annulus, see docs/lubrication.md.  (Written with
+    as few divisions as it takes, and without the square root of ac: the
+    lubrication pass calls it once or twice per pair and step.)
     """
-    rstar, r0, ac = film_geometry(r1, r2, h0, hmin)
-    if ac <= 0.0:
-        hb = h0 + 0.5 * r0 * r0 / rstar
-        q = 1.0 - h0 / hb
-        return 6.0 * math.pi * eta * rstar * rstar / h0 * q * q
+    rsum = r1 + r2
+    inv_rstar = rsum / (r1 * r2)
+    r02 = 0.0625 * rsum * rsum          # r0^2 with r0 = (R1+R2)/4
+    if h0 >= hmin:
+        d = 0.5 * r02 * inv_rstar       # hb - h0
+        hb = h0 + d
+        # 6 pi eta R*^2/h0 (d/hb)^2
+        return 6.0 * math.pi * eta * d * d / (h0 * hb * hb * inv_rstar * inv_rstar)
     hf = hmin
-    a2 = ac * ac
-    stefan = 1.5 * math.pi * eta * a2 * a2 / (hf * hf * hf)
-    if ac >= r0:          # case (c): the whole disc is flat
+    a2 = (hmin - h0) * (rsum + hmin) * 0.5      # ac^2 (film_geometry)
+    ih = 1.0 / hf
+    stefan = 1.5 * math.pi * eta * a2 * a2 * ih * ih * ih
+    if a2 >= r02:         # case (c): the whole disc is flat
         return stefan
-    hb = hf + 0.5 * (r0 * r0 - a2) / rstar
-    pc = 3.0 * eta * rstar * (1.0 / (hf * hf) - 1.0 / (hb * hb))
-    d = hb - hf
-    annulus = 6.0 * math.pi * eta * rstar * rstar * d * d / (hf * hb * hb)
+    d = 0.5 * (r02 - a2) * inv_rstar          # hb - hf
+    ib = 1.0 / (hf + d)
+    rstar = 1.0 / inv_rstar
+    pc = 3.0 * eta * rstar * (ih * ih - ib * ib)
+    annulus = 6.0 * math.pi * eta * rstar * rstar * d * d * ih * ib * ib
     return annulus + math.pi * a2 * pc + stefan
 
 

@@ -133,6 +133,8 @@ class Database:
                                      (2, s.tx_range, s.ntx), (3, s.ty_range, s.nty)):
                 t[18 + a] = (hi - lo) / (cnt - 1)
                 t[22 + a] = (cnt - 1) / (hi - lo)
+            t[26] = 1.0 / s.radius
+            t[27] = 1.0 / s.eta
             t[DB_HEADER:] = self.values.ravel()
             self._packed = t
         return self._packed

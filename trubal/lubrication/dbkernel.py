@@ -8,6 +8,7 @@ Packed layout (see :mod:`trubal.lubrication.database`):
     t[13] reference radius (10)      t[14] reference viscosity (1)
     t[15] hmin used for the table    t[16] grid n   t[17] scheme code
     t[18..21] node spacing along h0, w, theta_x, theta_y; t[22..25] their inverses
+    t[26] 1 / reference radius       t[27] 1 / reference viscosity
     t[DB_HEADER:] forces F[ih, iw, itx, ity] in C order.
 
 Table variables: gap h0, dh0/dt = w, and the rotation rates (theta_x,
@@ -15,63 +16,58 @@ theta_y) of sphere 2 about x and y with sphere 1 at rest (the thesis's
 relative rotation), for two spheres of radius 10 and eta = 1.
 """
 
+
 import math
 
 from numba import njit
 
-from .closed_form import squeeze_coefficient, squeeze_force
-from .constants import (P_DB_SCALING, P_HMAX, P_HMIN, ST_BAD_INPUT,
-                        ST_INACTIVE, ST_OK, ST_OUT_OF_TABLE)
+from .closed_form import squeeze_coefficient
+from .constants import (P_DB_SCALING, P_HMAX, P_HMIN, ST_BAD_INPUT, ST_INACTIVE, ST_OK,
+                        ST_OUT_OF_TABLE)
 
 DB_HEADER = 32
-DB_VERSION = 2.0      # layout of the packed array (not of the stored file)
+DB_VERSION = 3.0      # layout of the packed array (not of the stored file)
 
 
 @njit(cache=True, inline="always")
-def _locate(v, lo, hi, cnt, step, inv_step):
-    """Return (i1, i2, v1, signed inverse spacing from v1 towards v2, v, clamped) for the
-    thesis interpolation: i1 is the node nearest to v, i2 the other end of its interval."""
+def _axis(v, lo, inv_step, cnt):
+    """Where v lies on a uniform axis of cnt nodes, for the thesis interpolation: the node k
+    nearest to v, the other end m of its interval, the distance from k towards m in node
+    spacings (0 to 0.5), and whether v had to be clamped into the axis.  Branch-free in the
+    nearest-node choice (which side of the middle v falls on is random)."""
+    u = (v - lo) * inv_step
     clamped = False
-    if v < lo:
-        v = lo
+    if u < 0.0:
+        u = 0.0
         clamped = True
-    elif v > hi:
-        v = hi
+    elif u > cnt - 1.0:
+        u = cnt - 1.0
         clamped = True
-    a = int(math.floor((v - lo) * inv_step))
-    if a < 0:
-        a = 0
-    if a > cnt - 2:
-        a = cnt - 2
-    va = lo + a * step
-    if v - va <= va + step - v:
-        return a, a + 1, va, inv_step, v, clamped
-    return a + 1, a, va + step, -inv_step, v, clamped
+    a = min(int(u), cnt - 2)
+    k = int(u + 0.5)
+    return k, 2 * a + 1 - k, abs(u - k), clamped
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def table_interp(t, h, w, tx, ty):
     """Thesis eq. 4.27: value at the nearest node plus one-sided first-order
-    corrections along each axis.  Returns (F, clamped)."""
-    nh = int(t[1])
+    corrections along each axis (towards the other end of each interval).
+    Returns (F, clamped)."""
     nw = int(t[2])
     nx = int(t[3])
     ny = int(t[4])
-    h1, h2, hv1, ih, h, c1 = _locate(h, t[5], t[6], nh, t[18], t[22])
-    w1, w2, wv1, iw, w, c2 = _locate(w, t[7], t[8], nw, t[19], t[23])
-    x1, x2, xv1, ix, tx, c3 = _locate(tx, t[9], t[10], nx, t[20], t[24])
-    y1, y2, yv1, iy, ty, c4 = _locate(ty, t[11], t[12], ny, t[21], t[25])
-    sh = nw * nx * ny
+    h1, h2, dh, c1 = _axis(h, t[5], t[22], int(t[1]))
+    w1, w2, dw, c2 = _axis(w, t[7], t[23], nw)
+    x1, x2, dx, c3 = _axis(tx, t[9], t[24], nx)
+    y1, y2, dy, c4 = _axis(ty, t[11], t[25], ny)
     sw = nx * ny
-    sx = ny
-    o = DB_HEADER
-    f1 = t[o + h1 * sh + w1 * sw + x1 * sx + y1]
-    fh = t[o + h2 * sh + w1 * sw + x1 * sx + y1]
-    fw = t[o + h1 * sh + w2 * sw + x1 * sx + y1]
-    fx = t[o + h1 * sh + w1 * sw + x2 * sx + y1]
-    fy = t[o + h1 * sh + w1 * sw + x1 * sx + y2]
-    f = f1 + (fh - f1) * ih * (h - hv1) + (fw - f1) * iw * (w - wv1) \
-        + (fx - f1) * ix * (tx - xv1) + (fy - f1) * iy * (ty - yv1)
+    sh = nw * sw
+    k = DB_HEADER + h1 * sh + w1 * sw + x1 * ny + y1
+    f1 = t[k]
+    f = f1 + (t[k + (h2 - h1) * sh] - f1) * dh + (t[k + (w2 - w1) * sw] - f1) * dw \
+        + (t[k + (x2 - x1) * ny] - f1) * dx
+    if dy != 0.0:      # (the engine's axisymmetric look-ups sit on the node theta_y = 0)
+        f += (t[k + (y2 - y1)] - f1) * dy
     return f, c1 or c2 or c3 or c4
 
 
@@ -97,73 +93,97 @@ def fit_velocities(t, w, tx, ty):
 
 @njit(cache=True)
 def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
-    """Normal force from the packed table t; returns (fz, status).
+    """Normal force from the packed table t for a pair given in its local frame (z on the
+    line of centres, sphere 1 to sphere 2); returns (fz, status).
 
     Scaling (params[P_DB_SCALING]):
-      0 similarity (default): s = R*/R*_ref, look up (h0/s, w, U/R_ref) and
-        multiply by C = c(R1,R2,h0)/c(R_ref,R_ref,h0/s) (closed-form squeeze
-        coefficients; C = s exactly for equal radii with h0 >= hmin, where
-        the cavitating Reynolds force is self-similar).  U is the
-        entrainment velocity of the consistent kinematics.
-      1 thesis: look up (h0, w, |theta_2 - theta_1|) and multiply by the
-        eq. 4.28 factor 2.60041 (R1+R2)/20 - 1.60041.
-
-    Beyond the table: velocities (w, rotation rates) beyond its ranges are scaled into
-    it exactly (:func:`fit_velocities`, not counted); a gap outside its h0 range gets the
-    closed-form squeeze force instead (exact for pure approach; the sliding and rolling lift
-    is left out) and the status bit ST_OUT_OF_TABLE.
+      0 similarity (default, :func:`similarity_lookup`): the entrainment speed |U| of the
+        consistent kinematics, U = (R1 wy1 - R2 wy2 + f ux, -R1 wx1 + R2 wx2 + f uy) with
+        f = (R2 - R1)/(R1 + R2).
+      1 thesis (:func:`thesis_lookup`): the relative rotation rates |theta_2 - theta_1| about
+        the frame's x and y axes, and the eq. 4.28 radius factor.
     """
     if t.shape[0] < DB_HEADER or t[0] != DB_VERSION:
         return 0.0, ST_BAD_INPUT
     if h0 > params[P_HMAX]:
         return 0.0, ST_INACTIVE
-    rref = t[13]
-    hmin = params[P_HMIN]
     if int(params[P_DB_SCALING]) == 1:
-        factor = 2.60041 * (r1 + r2) / 20.0 - 1.60041
-        hq = h0
-        tx = abs(wx2 - wx1)
-        ty = abs(wy2 - wy1)
-        c_ratio = factor
-    else:
-        rstar = r1 * r2 / (r1 + r2)
-        s = rstar / (0.5 * rref)
-        fr = (r2 - r1) / (r1 + r2)
-        uxs = r1 * wy1 - r2 * wy2 + fr * ux
-        uys = -r1 * wx1 + r2 * wx2 + fr * uy
-        # reference state: sphere 2 spinning at (tx, ty) gives
-        # U = (-R_ref ty, R_ref tx); fz depends on |U_x|, |U_y| only
-        tx = abs(uys) / rref
-        ty = abs(uxs) / rref
-        hq = h0 / s
-        c_ratio = 0.0
-    if hq < t[5] or hq > t[6]:
-        fz = squeeze_force(r1, r2, h0, w, eta, hmin, params[P_HMAX], True)
-        return fz, ST_OUT_OF_TABLE
-    if c_ratio == 0.0:
-        if r1 == rref and r2 == rref:
-            c_ratio = 1.0      # the table's own pair: the two coefficients are the same number
-        elif h0 >= hmin and hq >= hmin:
-            # both films spherical: c = 6 pi eta R*^2/h (d/(h+d))^2 with d = r0^2/(2 R*),
-            # and R*^2/h0 over R*_ref^2/hq is s, so the ratio needs no full coefficient
-            r0 = 0.25 * (r1 + r2)
-            da = r0 * r0 / (2.0 * rstar)
-            dr = 0.25 * rref
-            g = da * (hq + dr) / (dr * (h0 + da))
-            c_ratio = s * g * g
-        else:
-            c_act = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
-            c_ref = squeeze_coefficient(rref, rref, hq, 1.0, hmin)
-            c_ratio = c_act / c_ref
+        return thesis_lookup(t, r1, r2, h0, w, abs(wx2 - wx1), abs(wy2 - wy1), eta,
+                             params[P_HMIN])
+    fr = (r2 - r1) / (r1 + r2)
+    uxs = r1 * wy1 - r2 * wy2 + fr * ux
+    uys = -r1 * wx1 + r2 * wx2 + fr * uy
+    return similarity_lookup(t, r1, r2, h0, w, math.sqrt(uxs * uxs + uys * uys), eta,
+                             params[P_HMIN], -1.0)
+
+
+@njit(cache=True, inline="always")
+def _interpolate_scaled(t, hq, w, tx, ty):
+    """The table at (hq, w, tx, ty), velocities beyond its ranges scaled into it exactly
+    (:func:`fit_velocities`); returns (F, clamped)."""
     lam = fit_velocities(t, w, tx, ty)
     if lam == 1.0:
-        f, cl = table_interp(t, hq, w, tx, ty)
+        return table_interp(t, hq, w, tx, ty)
+    inv = 1.0 / lam
+    f, cl = table_interp(t, hq, w * inv, tx * inv, ty * inv)
+    return lam * f, cl
+
+
+@njit(cache=True, inline="always")
+def similarity_lookup(t, r1, r2, h0, w, u, eta, hmin, c_unit):
+    """Exact radius scaling: with s = R*/R*_ref, look up (h0/s, w, |U|/R_ref) and multiply
+    by C = c(R1,R2,h0)/c(R_ref,R_ref,h0/s), the ratio of the closed-form squeeze
+    coefficients (C = s exactly for equal radii on a spherical film, where the cavitating
+    Reynolds force is self-similar).  ``u``: the entrainment speed |U|.  ``c_unit``: the
+    pair's squeeze coefficient at unit viscosity where the caller has it, else negative.
+
+    The film is axisymmetric about the line of centres, so the force depends on |U| and not
+    on its direction: the look-up takes the pair's local x axis along U (the reference pair
+    then spins about one table axis only, theta_y = 0), which makes it independent of how a
+    frame is chosen about the line of centres.  A gap outside the table's range gets the
+    closed-form squeeze force (exact for pure approach; the lift of sliding and rolling is
+    left out) and the status bit ST_OUT_OF_TABLE.
+    """
+    rref = t[13]
+    rsum = r1 + r2
+    prod = r1 * r2
+    inv_s = 0.5 * rref * rsum / prod      # 1/s = R*_ref/R*
+    hq = h0 * inv_s
+    if hq < t[5] or hq > t[6]:
+        if c_unit < 0.0:
+            c_unit = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
+        return (eta * c_unit * -w if w < 0.0 else 0.0), ST_OUT_OF_TABLE
+    if r1 == rref and r2 == rref:
+        c_ratio = 1.0      # the table's own pair: the two coefficients are the same number
+    elif h0 >= hmin and hq >= hmin:
+        # both films spherical: c = 6 pi eta R*^2/h (d/(h+d))^2 with d = r0^2/(2 R*), and
+        # R*^2/h0 over R*_ref^2/hq is s, so the ratio needs no full coefficient
+        da = 0.03125 * rsum * rsum * rsum / prod    # r0^2/(2 R*) with r0 = (R1+R2)/4
+        dr = 0.25 * rref
+        g = da * (hq + dr) / (dr * (h0 + da))
+        c_ratio = g * g / inv_s
     else:
-        f, cl = table_interp(t, hq, w / lam, tx / lam, ty / lam)
-    fz = eta / t[14] * c_ratio * lam * f
-    st = ST_OK
-    if cl:
-        st |= ST_OUT_OF_TABLE
+        if c_unit < 0.0:
+            c_unit = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
+        c_ratio = c_unit / squeeze_coefficient(rref, rref, hq, 1.0, hmin)
+    f, cl = _interpolate_scaled(t, hq, w, u * t[26], 0.0)
+    fz = eta * t[27] * c_ratio * f
     if fz < 0.0:
         fz = 0.0
-    return fz, st
+    return fz, (ST_OUT_OF_TABLE if cl else ST_OK)
+
+
+@njit(cache=True, inline="always")
+def thesis_lookup(t, r1, r2, h0, w, tx, ty, eta, hmin):
+    """The thesis's scaling: look up (h0, w, tx, ty) as they are and multiply by the eq. 4.28
+    factor 2.60041 (R1+R2)/20 - 1.60041 (a local fit near R = 10: it turns negative for
+    R1 + R2 < 12.3).  A gap outside the table gets the closed-form squeeze force, flagged."""
+    if h0 < t[5] or h0 > t[6]:
+        return (eta * squeeze_coefficient(r1, r2, h0, 1.0, hmin) * -w if w < 0.0 else 0.0), \
+            ST_OUT_OF_TABLE
+    factor = 2.60041 * (r1 + r2) / 20.0 - 1.60041
+    f, cl = _interpolate_scaled(t, h0, w, tx, ty)
+    fz = eta * t[27] * factor * f
+    if fz < 0.0:
+        fz = 0.0
+    return fz, (ST_OUT_OF_TABLE if cl else ST_OK)
