@@ -49,6 +49,8 @@ def state(sim):
 
 
 def test_threaded_pass_is_used_and_independent_of_threads(scene):
+    """One thread runs the serial contact pass over the threaded scene's buffers, two run the
+    two-phase pass: the same bits, step after step."""
     one = run(scene, 1)
     two = run(scene, 2)
     assert one._threaded is not None
@@ -57,18 +59,15 @@ def test_threaded_pass_is_used_and_independent_of_threads(scene):
 
 
 def test_threaded_pass_matches_the_serial_pass(scene, monkeypatch):
-    """Over a few steps the two agree to rounding; over more, the packing's chaos amplifies
-    the rounding of the different summation order, but only so far."""
-    threaded = run(scene, 2, steps=3)
-    long_threaded = run(scene, 2)
+    """The two-phase pass sums every force, moment and the stress in the serial pass's order,
+    so a scene run wholly serial (as below THREADED_FROM) follows the threaded run bit for
+    bit, even over steps enough for the packing's chaos to amplify any rounding."""
+    threaded = run(scene, 2)
     monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
-    serial = run(scene, 1, steps=3)
-    long_serial = run(scene, 1)
+    serial = run(scene, 1)
     assert serial._threaded is None
     for a, b in zip(state(threaded), state(serial)):
-        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * max(np.abs(b).max(), 1.0))
-    for a, b in zip(state(long_threaded), state(long_serial)):
-        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-9 * max(np.abs(b).max(), 1.0))
+        assert np.array_equal(a, b)
     # and the lattice's stress is still p = 2 sqrt(2) k delta / a^2 at the start
     first = run(scene, 2, steps=1)
     p = 2.0 * math.sqrt(2.0) * 1e7 * 0.01 / 4.0

@@ -148,6 +148,19 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
     return state, fx, fy, fz, cx, cy, cz, dx, dy, dz, overlap / min(ri, rj)
 
 
+@nb.njit(cache=True, inline="always")
+def _add_stress(stress_sum, c00, c01, c02, c10, c11, c12, c20, c21, c22):
+    stress_sum[0, 0] += c00
+    stress_sum[0, 1] += c01
+    stress_sum[0, 2] += c02
+    stress_sum[1, 0] += c10
+    stress_sum[1, 1] += c11
+    stress_sum[1, 2] += c12
+    stress_sum[2, 0] += c20
+    stress_sum[2, 1] += c21
+    stress_sum[2, 2] += c22
+
+
 @nb.njit(cache=True, error_model="numpy")
 def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
                  shear_force, normal_force, sliding,
@@ -163,13 +176,16 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
     n_contacts = 0
     n_sliding = 0
     worst = 0.0
-    # stress sums kept in registers, written to the array once at the end
-    s00 = s01 = s02 = s10 = s11 = s12 = s20 = s21 = s22 = 0.0
     # the list runs sphere by sphere (first is sorted): sphere i's sums stay in registers until
     # its pairs end, instead of a store and a reload per pair; unsigned indices spare numba's
     # negative-index test (together about 5% of the pass)
     cur = -1
     fix = fiy = fiz = mix = miy = miz = 0.0
+    # the stress is summed per CHUNK of first spheres and the chunks' sums in order, as the
+    # two-phase pass does, so that both passes give the same bits (the two sum forces and
+    # moments in the same order too): the pass can follow the thread count
+    chunk = -1
+    c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
     for p in range(first.shape[0]):
         if first[p] != cur:
             if cur >= 0:
@@ -181,6 +197,10 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
                 moment[cur, 2] += miz
                 fix = fiy = fiz = mix = miy = miz = 0.0
             cur = first[p]
+            if cur // CHUNK != chunk:
+                chunk = cur // CHUNK
+                _add_stress(stress_sum, c00, c01, c02, c10, c11, c12, c20, c21, c22)
+                c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
         i = np.uint64(first[p])
         j = np.uint64(second[p])
         dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
@@ -301,15 +321,15 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         moment[j, 0] -= rj * cx
         moment[j, 1] -= rj * cy
         moment[j, 2] -= rj * cz
-        s00 += fx * dx
-        s01 += fx * dy
-        s02 += fx * dz
-        s10 += fy * dx
-        s11 += fy * dy
-        s12 += fy * dz
-        s20 += fz * dx
-        s21 += fz * dy
-        s22 += fz * dz
+        c00 += fx * dx
+        c01 += fx * dy
+        c02 += fx * dz
+        c10 += fy * dx
+        c11 += fy * dy
+        c12 += fy * dz
+        c20 += fz * dx
+        c21 += fz * dy
+        c22 += fz * dz
     if cur >= 0:
         force[cur, 0] += fix
         force[cur, 1] += fiy
@@ -317,15 +337,7 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         moment[cur, 0] += mix
         moment[cur, 1] += miy
         moment[cur, 2] += miz
-    stress_sum[0, 0] += s00
-    stress_sum[0, 1] += s01
-    stress_sum[0, 2] += s02
-    stress_sum[1, 0] += s10
-    stress_sum[1, 1] += s11
-    stress_sum[1, 2] += s12
-    stress_sum[2, 0] += s20
-    stress_sum[2, 1] += s21
-    stress_sum[2, 2] += s22
+    _add_stress(stress_sum, c00, c01, c02, c10, c11, c12, c20, c21, c22)
     return n_contacts, n_sliding, worst
 
 
@@ -335,7 +347,7 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
 # the contacts of its own pairs (i < j, rows of the list) into per-pair buffers and sums its
 # stress into its own slot; (2) each sphere gathers the forces of its pairs, as first sphere
 # along its row and as second sphere along the reverse index.  Results are the same for any
-# number of threads (they differ in rounding from the serial pass, which sums in another order).
+# number of threads, and the same bits as the serial pass, which sums in the same order.
 CHUNK = 256      # spheres per work item: fixed, so the grouping never depends on threads
 N_CHUNK_STATS = 12   # 9 stress sums, contacts, sliding, worst overlap
 
@@ -385,38 +397,49 @@ def contact_pass_parallel(pos, vel, angvel, radius, surface_type, start, first, 
 @nb.njit(cache=True, parallel=True)
 def gather_pair_forces(start, incoming_start, incoming, radius, normal_force, pair_force,
                        pair_turn, force, moment, count_next, count):
-    """Phase 2: force and moment of every sphere from its pairs, in list order."""
+    """Phase 2: force and moment of every sphere from its pairs, in the serial pass's order:
+    first the pairs where it is the second sphere (list order), then the sum of its own row
+    added at once (so that both passes give the same bits)."""
     n = start.shape[0] - 1
     for k in nb.prange(n):
+        r = radius[k]
         fx = fy = fz = 0.0
-        tx = ty = tz = 0.0
+        mx = my = mz = 0.0
         z = 0
-        for p in range(start[k], start[k + 1]):       # k is the first sphere: -F
-            fx -= pair_force[p, 0]
-            fy -= pair_force[p, 1]
-            fz -= pair_force[p, 2]
-            tx += pair_turn[p, 0]
-            ty += pair_turn[p, 1]
-            tz += pair_turn[p, 2]
-            if normal_force[p] > 0.0:
-                z += 1
         for q in range(incoming_start[k], incoming_start[k + 1]):   # k is second: +F
             p = incoming[q]
             fx += pair_force[p, 0]
             fy += pair_force[p, 1]
             fz += pair_force[p, 2]
-            tx += pair_turn[p, 0]
-            ty += pair_turn[p, 1]
-            tz += pair_turn[p, 2]
+            mx -= r * pair_turn[p, 0]
+            my -= r * pair_turn[p, 1]
+            mz -= r * pair_turn[p, 2]
             if normal_force[p] > 0.0:
                 z += 1
-        r = radius[k]
+        if start[k + 1] > start[k]:
+            ox = oy = oz = 0.0
+            px = py = pz = 0.0
+            for p in range(start[k], start[k + 1]):       # k is the first sphere: -F
+                ox -= pair_force[p, 0]
+                oy -= pair_force[p, 1]
+                oz -= pair_force[p, 2]
+                px -= r * pair_turn[p, 0]
+                py -= r * pair_turn[p, 1]
+                pz -= r * pair_turn[p, 2]
+                if normal_force[p] > 0.0:
+                    z += 1
+            fx += ox
+            fy += oy
+            fz += oz
+            mx += px
+            my += py
+            mz += pz
         force[k, 0] = fx
         force[k, 1] = fy
         force[k, 2] = fz
-        moment[k, 0] = -r * tx
-        moment[k, 1] = -r * ty
-        moment[k, 2] = -r * tz
+        moment[k, 0] = mx
+        moment[k, 1] = my
+        moment[k, 2] = mz
         if count:
             count_next[k] = z
 

@@ -870,6 +870,9 @@ class Simulation:
         chunk = chunk or n or 1
         first = sc.cycle
         threaded = self._threaded_buffers() if s.count >= THREADED_FROM else None
+        if threaded is not None:
+            # on one thread the serial contact pass (same bits, without the buffers' traffic)
+            threaded = threaded + (numba.get_num_threads() == 1,)
         report = CycleReport(0, hertz=hertz_on)
         self.notes = []
         watch = _Watch()
@@ -899,7 +902,7 @@ class Simulation:
                         skin, reach = self._list_reach(rmax)    # the skin can follow the cell
                         scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
                         if threaded is not None:   # the buffers follow the list
-                            threaded = self._threaded_buffers()
+                            threaded = self._threaded_buffers() + threaded[6:]
                         if lubrication is not None:   # the work array follows the list
                             lubrication = lubrication[:5] + (self._lubrication_arrays()[1],)
                         continue

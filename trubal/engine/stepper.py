@@ -60,7 +60,8 @@ def run_steps(max_steps, dt,
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
     params) of walls.wall_update; ``threaded``: None for the serial passes, else the
     buffers (start, incoming_start, incoming, pair_force, pair_turn, chunk_stats) of the
-    two-phase parallel pass (contact.py)."""
+    two-phase parallel pass (contact.py) and a flag: on one thread, the serial contact pass
+    instead (it gives the same bits, and the motion keeps its fixed chunks)."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -102,14 +103,14 @@ def run_steps(max_steps, dt,
             n_c = int(contact_result[0])
             n_s = int(contact_result[1])
             worst = contact_result[2]
-        elif threaded is None:
+        elif threaded is None or threaded[6]:
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
                 mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
         else:
-            t_start, t_in_start, t_in, t_force, t_turn, t_stats = threaded
+            t_start, t_in_start, t_in, t_force, t_turn, t_stats, _one = threaded
             contact_pass_parallel(
                 pos, vel, angvel, radius, surface_type, t_start, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
