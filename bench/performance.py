@@ -149,17 +149,28 @@ def effect_costs():
 
     names = ["lean", "mass damping", "stiffness damping", "gravity", "fixity (one sphere)",
              "hertz", "lubrication closed", "lubrication database"]
+    import numba
+    most = numba.get_num_threads()
+    numba.set_num_threads(1)          # one core, as the throughput figures (lubrication would
+    try:                              # otherwise run part of its pass on a second thread)
+        # the lean scene is timed first and last, its faster run taken as the base
+        times = {}
+        for name in ["lean"] + names[1:] + ["lean"]:
+            try:
+                sim = variant(name)
+            except (AttributeError, TypeError) as e:
+                print(f"  {name:24s} not measured ({e})")
+                continue
+            per, _ = measure(sim, steps=300)
+            times[name] = min(times.get(name, per), per)
+    finally:
+        numba.set_num_threads(most)
+    lean = times["lean"] * 1e9
     rows = []
-    lean = None
-    for name in names * 1:
-        try:
-            sim = variant(name)
-        except (AttributeError, TypeError) as e:
-            print(f"  {name:24s} not measured ({e})")
+    for name in names:
+        if name not in times:
             continue
-        per, _ = measure(sim, steps=300)
-        ns = per * 1e9
-        lean = lean or ns
+        ns = times[name] * 1e9
         rows.append({"effect": name, "ns_per_particle_step": round(ns, 1),
                      "extra_ns": round(ns - lean, 1)})
         print(f"  {name:24s} {ns:8.1f} ns/p-step  ({ns - lean:+.1f} over lean)")

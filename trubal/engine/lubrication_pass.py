@@ -1,11 +1,11 @@
 """Pore-fluid lubrication between listed pairs (the VIScosity command).
 
-Called by the step loop after the contact pass and body forces, only while the viscosity is
-positive.  For every listed pair whose surface gap h0 is at most HMAX it computes the normal
-fluid force of trubal.lubrication (``pair_force``) in the pair's local frame (z from the
-centre of i to the centre of j) and applies it along the line of centres: +f n on j, -f n on
-i.  It is not a solid contact: it never enters ``normal_force`` (the Coulomb limit) and never
-the contact spring.  The stress sum collects F_on_j (x) d as for contacts.
+Called by the step loop only while the viscosity is positive.  For every listed pair whose
+surface gap h0 is at most HMAX it computes the normal fluid force of trubal.lubrication in the
+pair's local frame (z from the centre of i to the centre of j) and applies it along the line
+of centres: +f n on j, -f n on i.  It is not a solid contact: it never enters
+``normal_force`` (the Coulomb limit) and never the contact spring.  The stress sum collects
+F_on_j (x) d as for contacts.
 
 Stability (docs/lubrication.md section 9): the squeeze term is a dashpot c(h) V that stiffens
 as the gap closes.  Where c dt / m_share > 0.5 the normal squeeze is integrated implicitly with
@@ -14,20 +14,23 @@ explicit squeeze, with the rest of the method's force (fz - c max(V, 0): the non
 added explicitly on top when it is positive (a shortfall of the method against the closed-form
 squeeze, e.g. a database look-up clamped at the table's velocity range, is not subtracted, so
 in this regime the squeeze is always the exact closed-form impulse), and that excess is capped
-at what would bring the approach to rest within the step, so it cannot reverse it either.  ``a_other`` is the pair's relative normal
-acceleration from the forces already on the spheres this step (contacts, body forces).  In a
+at what would bring the approach to rest within the step, so it cannot reverse it either.
+``a_other`` is the pair's relative normal acceleration from the forces already on the spheres
+this step (contacts, body forces).  In a
 packing a sphere has several lubricated neighbours, so m_share = 1 / (Zi/mi + Zj/mj), with Z
 the number of lubricated pairs of each sphere this step (the same share rule as the
 stiffness-proportional dashpots): a lighter effective mass makes each pair's stopping impulse
 smaller, so the pairs together cannot reverse a sphere's approach either.
 
-Speed (docs/lubrication.md section 10): the method's force of every pair is computed first
-(phase 1: one loop per method, so that the cheap methods carry none of the solver's code; the
-direct and thesis solves run in parallel, ``prange`` over fixed chunks of the pair list, each
-chunk with its own scratch), then a serial pass in list order does the implicit update and adds
-the forces to the spheres, so the result does not depend on the number of threads.  The direct
-method keeps each pair's pressure field in ``work`` and starts the next step's solve from it (a
-warm start); the fields follow the pairs across neighbour-list rebuilds (``inherit_pair_store``).
+Speed (docs/lubrication.md section 10): phase 1 computes the method's force of every pair
+(one loop per method, so that the cheap methods carry none of the solver's code).  Pairs are
+independent, so phase 1 may be split among threads in any way: in small scenes it runs beside
+the serial contact pass (``contact_and_pair_forces``), in large ones after the parallel contact
+pass over fixed chunks (``pair_forces``).  Phase 2 (``apply_pair_forces``) is serial, in list
+order: the implicit update and the forces on the spheres, so the result does not depend on the
+number of threads.  The direct method keeps each pair's pressure field in ``work`` and starts
+the next step's solve from it (a warm start); the fields follow the pairs across
+neighbour-list rebuilds (``inherit_pair_store``).
 
 ``work`` (built by :func:`make_work`): a header of ``LW_HEADER`` floats (layout, and the
 measurements of the last step: fluid forces and their stress, read by

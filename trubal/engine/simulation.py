@@ -26,8 +26,9 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_L
                       STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001
-# From this many spheres on, the contact pass runs in two phases over threads (contact.py).
-# The choice depends on N only, never on the thread count, so results do not either.
+# From this many spheres on, the contact pass runs in two phases over threads (contact.py),
+# and motion and wrapping over fixed chunks; on one thread the serial contact pass, which
+# gives the same bits (tests/test_threads.py), so results never depend on the thread count.
 THREADED_FROM = 4000
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
