@@ -114,9 +114,16 @@ def run_name(values: dict) -> str:
 
 # ----- one run (executes on a worker) ---------------------------------------------------
 
-def run_one(run_dir: str, decks: list, values: dict, history: str, history_every: int) -> dict:
+def run_one(run_dir: str, decks: list, values: dict, history: str, history_every: int,
+            threads: int | None = None) -> dict:
+    """One run of the matrix; ``threads``: numba threads for it (the local cluster gives each
+    worker its share of the cores, so that workers' parallel kernels do not fight over them;
+    results do not depend on the thread count)."""
     from .batch import run_deck
     from .session import Options
+    if threads:
+        import numba
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     os.makedirs(run_dir, exist_ok=True)
     for f in ("result.json", "failed.json"):
         try:
@@ -213,9 +220,12 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
     if pending:
         from dask.distributed import as_completed
         client, cluster = _client(scheduler, workers)
+        # on the local cluster each worker gets its share of this machine's cores
+        threads = None if scheduler else max(1, (os.cpu_count() or 1)
+                                             // (workers or os.cpu_count() or 1))
         try:
             futures = {client.submit(run_one, str(d), spec.decks, values, spec.history,
-                                     spec.history_every, pure=False): values
+                                     spec.history_every, threads, pure=False): values
                        for values, d in pending}
             counts = {"done": 0, "failed": 0}
             skipped = len(results)
