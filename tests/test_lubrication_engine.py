@@ -290,7 +290,6 @@ def test_engine_entrainment_is_the_local_frame_formula():
     equal the look-up's formula in the pair's local frame (dbkernel.db_lookup)."""
     from trubal.engine.lubrication_pass import _entrainment, _local_motion
     rng = np.random.default_rng(5)
-    pos = np.zeros((2, 3))
     radius = np.array([10.0, 15.0])
     rate = np.array([1e-3, -2e-3, 5e-4, 3e-4])
     for _ in range(50):

@@ -115,9 +115,11 @@ def balls(sim, m, window=None) -> str:
     mask = _window_mask(sim, window)
     lines = ["--- balls ---", "  index   size surf        x            y            z"
              "         vx           vy           vz         radius"]
-    for i in np.nonzero(mask)[0]:
+    numbers = s.numbers()
+    shown = np.nonzero(mask)[0]
+    for i in shown[np.argsort(numbers[shown], kind="stable")]:   # by number, not storage
         p, v = s.position[i], s.velocity[i]
-        lines.append(f"  {i + 1:5d}   {s.size_type[i]:4d} {s.surface_type[i]:4d} "
+        lines.append(f"  {numbers[i] + 1:5d}   {s.size_type[i]:4d} {s.surface_type[i]:4d} "
                      f"{p[0]:12.5e} {p[1]:12.5e} {p[2]:12.5e} {v[0]:12.4e} {v[1]:12.4e} "
                      f"{v[2]:12.4e} {s.radius[i]:9.4g}")
     return "\n".join(lines)
@@ -147,8 +149,9 @@ def contacts(sim, m, flags=(), window=None) -> str:
     head = "  ball1  ball2      overlap       normal force" + (
         "" if gap_only else "   shear force (x y z)                      sliding")
     lines = [f"--- contacts ({len(rows)}{' incl. near pairs' if 'All' in flags else ''}) ---", head]
+    numbers = sim.scene.spheres.numbers()
     for p, i, j, gap, _d in rows:
-        text = f"  {i + 1:5d}  {j + 1:5d}  {-gap:12.5e}  {c.normal_force[p]:14.6e}"
+        text = f"  {numbers[i] + 1:5d}  {numbers[j] + 1:5d}  {-gap:12.5e}  {c.normal_force[p]:14.6e}"
         if not gap_only:
             fs = c.shear_force[p]
             text += f"  {fs[0]:12.4e} {fs[1]:12.4e} {fs[2]:12.4e}   {'yes' if c.sliding[p] else 'no'}"

@@ -91,6 +91,9 @@ def _spheres_mesh(meshio, sim):
         "force": np.asarray(s.force, dtype=np.float64),
         "size_type": np.asarray(s.size_type, dtype=np.int32),
         "surface_type": np.asarray(s.surface_type, dtype=np.int32),
+        # the sphere's number (1-based, as PRint Balls gives it): large scenes are stored in
+        # space order, so the point order can change from one file to the next
+        "number": np.asarray(s.numbers() + 1, dtype=np.int64),
     }
     return meshio.Mesh(points, cells, point_data=data)
 

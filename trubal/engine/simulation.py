@@ -30,6 +30,11 @@ DEFAULT_SEED = 10001
 # and motion and wrapping over fixed chunks; on one thread the serial contact pass, which
 # gives the same bits (tests/test_threads.py), so results never depend on the thread count.
 THREADED_FROM = 4000
+# From this many spheres on, the spheres are stored in space order, sorted again every
+# SORT_EVERY cycles of the run's own count (sort_spheres): neighbours then lie near each other
+# in memory.  Smaller scenes fit the caches and are never reordered (bench/spatial_order.py).
+SORT_FROM = 4000
+SORT_EVERY = 1000
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 # Verlet skin, of the smallest radius.  A pure cost setting (every pair in range is listed
@@ -363,7 +368,8 @@ class Simulation:
         self.rng.random(int(n))
 
     def create(self, x, y, z, size_type, surface_type):
-        """Place one sphere; returns the indices of spheres it overlaps (allowed, but odd)."""
+        """Place one sphere; returns the numbers (0-based) of spheres it overlaps (allowed,
+        but odd)."""
         for name, v in (("x", x), ("y", y), ("z", z)):
             if not math.isfinite(v):
                 raise EngineError(f"{name} must be a finite number")
@@ -382,7 +388,7 @@ class Simulation:
             d = s.position - p
             d -= L * np.round(d / L)
             dist = np.sqrt((d ** 2).sum(axis=1))
-            overlaps = list(np.nonzero(dist < s.radius + r)[0])
+            overlaps = sorted(int(k) for k in s.numbers()[np.nonzero(dist < s.radius + r)[0]])
         s.append(p, r, m, t, int(surface_type))
         self.scene.contacts.valid = False
         return overlaps
@@ -398,7 +404,7 @@ class Simulation:
 
     def set_fixity(self, flags, index=None):
         """Fix: hold (1) or free (0) the x y z velocities and x y z angular velocities of
-        sphere ``index`` (0-based) or of every sphere (None).  Velocities are not changed."""
+        sphere number ``index`` (0-based, as made) or of every sphere (None).  Velocities are not changed."""
         flags = [int(f) for f in flags]
         if len(flags) != 6 or any(f not in (0, 1) for f in flags):
             raise EngineError("the six Fix flags must each be 0 (free) or 1 (held)")
@@ -408,10 +414,11 @@ class Simulation:
         if index is None:
             s.fixity[:, :] = np.array(flags, np.uint8)
         else:
-            if not 0 <= index < s.count:
+            at = s.storage_index(index)
+            if at < 0:
                 raise EngineError(f"there is no sphere {index + 1}: spheres are numbered 1 to "
                                   f"{s.count} (PRint Balls lists them)")
-            s.fixity[index, :] = np.array(flags, np.uint8)
+            s.fixity[at, :] = np.array(flags, np.uint8)
 
     def zero_velocities(self):
         self.scene.spheres.velocity[:, :] = 0.0
@@ -661,6 +668,60 @@ class Simulation:
         skin = self.scene.contacts.skin
         return skin, 2.0 * rmax + skin + (lub.hmax if lub.on else 0.0)
 
+    def sort_spheres(self):
+        """Store the spheres in space order: by bins of one largest diameter, slab by slab in
+        z, row by row in y, along x.  Every per-sphere array is permuted in place (so what
+        holds one stays valid), the pair list is carried over to the new numbering (the same
+        pairs, so no rebuild: a pair whose spheres swap order gets the opposite shear force,
+        the force on its new second sphere), and the spheres keep their numbers in ``ident``.
+        Deterministic: the order follows from the positions alone."""
+        sc = self.scene
+        s, c, cell = sc.spheres, sc.contacts, sc.cell
+        sc.sorted_at = sc.cycle
+        n = s.count
+        if n < 2:
+            return
+        s.numbers()
+        bins = np.maximum((cell.lengths / (2.0 * float(s.radius.max()))).astype(np.int64), 1)
+        ijk = np.minimum((s.position / cell.lengths * bins).astype(np.int64), bins - 1)
+        np.maximum(ijk, 0, out=ijk)
+        key = (ijk[:, 2] * bins[1] + ijk[:, 1]) * bins[0] + ijk[:, 0]
+        order = np.argsort(key, kind="stable")
+        if np.array_equal(order, np.arange(n)):
+            return
+        for name, a in vars(s).items():
+            if isinstance(a, np.ndarray) and a.shape[:1] == (n,):
+                a[...] = a[order]
+        w = sc.walls
+        if w.member.shape[0] == n:
+            w.member[...] = w.member[order]
+        where = np.empty(n, np.int64)
+        where[order] = np.arange(n)
+        if c.drift.shape[0] == n:
+            c.drift[...] = c.drift[order]
+        if c.first.shape[0]:
+            a, b = where[c.first], where[c.second]
+            swap = a > b
+            i, j = np.where(swap, b, a), np.where(swap, a, b)
+            shear = c.shear_force.copy()
+            shear[swap] *= -1.0
+            pairs = np.lexsort((j, i))
+            c.first, c.second = i[pairs], j[pairs]
+            c.shear_force = shear[pairs]
+            c.normal_force = c.normal_force[pairs]
+            c.sliding = c.sliding[pairs]
+            c.start = np.zeros(n + 1, np.int64)
+            np.cumsum(np.bincount(c.first, minlength=n), out=c.start[1:])
+        self._threaded = None
+        # the direct method's stored fields belong to the old pairs: the next solves start cold
+        self._lub_work = None
+
+    def _sort_due(self):
+        """Whether the spheres are to be sorted before the next step (SORT_FROM, SORT_EVERY)."""
+        sc = self.scene
+        return (sc.spheres.count >= SORT_FROM and sc.cycle % SORT_EVERY == 0
+                and sc.sorted_at != sc.cycle)
+
     def rebuild_contacts(self):
         s = self.scene.spheres
         cell = self.scene.cell
@@ -859,29 +920,46 @@ class Simulation:
         mat = sc.materials
         hertz = (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on else None
         w = sc.walls
-        if w.on:
+
+        def held_and_walls():
+            # (what holds a sphere's index is made again after a sort)
+            if not w.on:
+                return s.fixity, None, held
             self._wall_members()
-            fixity = wall_logic.held_components(s.fixity, w.member)
+            fixed = wall_logic.held_components(s.fixity, w.member)
             w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
-            walls = (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params)
-            has_fixity = bool(np.any(fixity))
-        else:
-            fixity, walls, has_fixity = s.fixity, None, held
+            return (fixed, (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params),
+                    bool(np.any(fixed)))
+
+        def threaded_buffers():
+            if s.count < THREADED_FROM:
+                return None
+            # on one thread the serial contact pass (same bits, without the buffers' traffic)
+            return self._threaded_buffers() + (numba.get_num_threads() == 1,)
+
+        fixity, walls, has_fixity = held_and_walls()
         done = 0
         chunk = chunk or n or 1
         first = sc.cycle
-        threaded = self._threaded_buffers() if s.count >= THREADED_FROM else None
-        if threaded is not None:
-            # on one thread the serial contact pass (same bits, without the buffers' traffic)
-            threaded = threaded + (numba.get_num_threads() == 1,)
+        sorting = s.count >= SORT_FROM
+        threaded = threaded_buffers()
         report = CycleReport(0, hertz=hertz_on)
         self.notes = []
         watch = _Watch()
         try:
             while done < n:
+                if sorting and self._sort_due():
+                    self.sort_spheres()
+                    fixity, walls, has_fixity = held_and_walls()
+                    threaded = threaded_buffers()
+                    if lubrication is not None:
+                        lubrication = lubrication[:5] + (self._lubrication_arrays()[1],)
                 # chunk ends on whole multiples of chunk in the run's own cycle count, so a
-                # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
+                # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle;
+                # and at each sort, so that a restore never reaches back across one
                 goal = min(n, done + chunk - (first + done) % chunk)
+                if sorting:
+                    goal = min(goal, done + SORT_EVERY - sc.cycle % SORT_EVERY)
                 checkpoint = self._checkpoint()
                 while done < goal:
                     steps, status = run_steps(
@@ -903,7 +981,7 @@ class Simulation:
                         skin, reach = self._list_reach(rmax)    # the skin can follow the cell
                         scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
                         if threaded is not None:   # the buffers follow the list
-                            threaded = self._threaded_buffers() + threaded[6:]
+                            threaded = threaded_buffers()
                         if lubrication is not None:   # the work array follows the list
                             lubrication = lubrication[:5] + (self._lubrication_arrays()[1],)
                         continue

@@ -55,6 +55,7 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
     arrays = {}
     for f in _SPHERE_FIELDS:
         arrays["spheres." + f] = getattr(scene.spheres, f)
+    arrays["spheres.ident"] = scene.spheres.ident
     for f in _MATERIAL_FIELDS:
         arrays["materials." + f] = getattr(scene.materials, f)
     for f in _OPTIONAL_MATERIAL_FIELDS:
@@ -74,6 +75,7 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
         "format": FORMAT, "version": VERSION,
         "max_spheres": scene.max_spheres, "box_request": scene.box_request,
         "shear_step": scene.cell.shear_step, "time": scene.time, "cycle": scene.cycle,
+        "sorted_at": scene.sorted_at,
         "time_step_fraction": scene.time_step_fraction,
         "damping": vars(scene.damping), "servo": vars(scene.servo),
         "lubrication": vars(scene.lubrication),
@@ -153,6 +155,9 @@ def load(path: str):
 
 def _scene_from(a: dict, meta: dict) -> Scene:
     spheres = Spheres(**{f: a["spheres." + f].copy() for f in _SPHERE_FIELDS})
+    # (files written before large scenes were sorted in space hold spheres in the order made)
+    spheres.ident = (a["spheres.ident"].astype(np.int64) if "spheres.ident" in a
+                     else np.arange(spheres.radius.shape[0], dtype=np.int64))
     materials = Materials(**{f: a["materials." + f].copy() for f in _MATERIAL_FIELDS})
     for f in _OPTIONAL_MATERIAL_FIELDS:
         if "materials." + f in a:
@@ -177,4 +182,5 @@ def _scene_from(a: dict, meta: dict) -> Scene:
                  lubrication=Lubrication(**meta.get("lubrication", {})), walls=walls,
                  time_step_fraction=float(meta["time_step_fraction"]),
                  gravity=a["gravity"].copy(), time=float(meta["time"]), cycle=int(meta["cycle"]),
+                 sorted_at=int(meta.get("sorted_at", -1)),
                  stress=a["stress"].copy())

@@ -32,6 +32,10 @@ class Spheres:
     fixity: np.ndarray            # (N,6) uint8: x y z rx ry rz velocities held
     force: np.ndarray             # (N,3) resultant force of the last step (for printing)
     moment: np.ndarray            # (N,3)
+    # (N,) int64: each sphere's number, 0-based in the order the spheres were made.  Large
+    # scenes are stored in space order (Simulation.sort_spheres); commands and reports speak
+    # of spheres by this number, never by where a sphere is stored.
+    ident: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @classmethod
     def empty(cls) -> "Spheres":
@@ -47,6 +51,8 @@ class Spheres:
     def append(self, position, radius, mass, size_type, surface_type):
         k = position.shape[0]
         z3 = np.zeros((k, 3))
+        before = self.numbers()     # new spheres get the next numbers
+        n = before.shape[0]
         self.position = np.concatenate([self.position, position])
         self.velocity = np.concatenate([self.velocity, z3])
         self.angular_velocity = np.concatenate([self.angular_velocity, z3])
@@ -59,6 +65,22 @@ class Spheres:
         self.fixity = np.concatenate([self.fixity, np.zeros((k, 6), np.uint8)])
         self.force = np.concatenate([self.force, z3])
         self.moment = np.concatenate([self.moment, z3])
+        self.ident = np.concatenate([before, np.arange(n, n + k, dtype=np.int64)])
+
+    def numbers(self):
+        """Each stored sphere's number (0-based, as made); a scene whose arrays were set
+        without it (scripts, old code) gets the storage order."""
+        if self.ident.shape[0] != self.count:
+            self.ident = np.arange(self.count, dtype=np.int64)
+        return self.ident
+
+    def storage_index(self, number):
+        """Where sphere ``number`` (0-based, as made) is stored, or -1."""
+        ident = self.numbers()
+        if 0 <= number < ident.shape[0] and ident[number] == number:
+            return number       # never sorted (or back in order)
+        at = np.flatnonzero(ident == number)
+        return int(at[0]) if at.size else -1
 
 
 @dataclass
@@ -228,6 +250,7 @@ class Scene:
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     time: float = 0.0
     cycle: int = 0
+    sorted_at: int = -1     # the cycle at which the spheres were last sorted in space
     # last measured stress (tension positive) and the strain rates the servo left
     stress: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
     rng_state: dict = None
