@@ -72,3 +72,19 @@ def test_threaded_pass_matches_the_serial_pass(scene, monkeypatch):
     first = run(scene, 2, steps=1)
     p = 2.0 * math.sqrt(2.0) * 1e7 * 0.01 / 4.0
     np.testing.assert_allclose(np.diag(first.scene.stress), -p, rtol=2e-3)
+
+
+@pytest.mark.parametrize("blocks", [3, 5, 16])
+def test_any_number_of_blocks_gives_the_serial_bits(scene, blocks, monkeypatch):
+    """The block pass splits the spheres one block per thread; more blocks than this machine
+    has cores still run (the blocks queue for the threads) and must give the same bits."""
+    serial_scene = copy.deepcopy(scene)
+    monkeypatch.setattr(simmod, "_thread_count", lambda: blocks)
+    split = run(scene, 2, steps=12)
+    assert split._threaded[0].shape[0] == blocks + 1
+    assert split._threaded[5].shape[0] > 0          # some pairs reach into another block
+    monkeypatch.undo()
+    monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+    serial = run(serial_scene, 1, steps=12)
+    for a, b in zip(state(split), state(serial)):
+        assert np.array_equal(a, b)

@@ -30,10 +30,11 @@ from .periodic import branch_vector
 
 # error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
 # for non-finite values every step instead)
-# pair_contact is the per-pair body of the threaded pass.  The serial contact_pass below keeps
-# its own copy of the same lines on purpose: built on pair_contact (numba IR inlining) the
-# serial pass ran 2.6x slower (655 against 250 ns per particle-step at N = 24,000), and without
-# inlining 3.4x.  Change the two together; tests/test_threads.py checks they agree.
+# pair_contact is the per-pair body for the pairs that reach from one thread's block into
+# another's.  The serial pass (_rows) keeps its own copy of the same lines on purpose: built on
+# pair_contact (numba IR inlining) it ran 2.6x slower (655 against 250 ns per particle-step at
+# N = 24,000), and without inlining 3.4x.  Change the two together; tests/test_threads.py
+# checks that they give the same bits.
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
                  shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
@@ -149,26 +150,44 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
 
 
 @nb.njit(cache=True, inline="always")
-def _add_stress(stress_sum, c00, c01, c02, c10, c11, c12, c20, c21, c22):
-    stress_sum[0, 0] += c00
-    stress_sum[0, 1] += c01
-    stress_sum[0, 2] += c02
-    stress_sum[1, 0] += c10
-    stress_sum[1, 1] += c11
-    stress_sum[1, 2] += c12
-    stress_sum[2, 0] += c20
-    stress_sum[2, 1] += c21
-    stress_sum[2, 2] += c22
+def _keep_stress(chunk_sums, c, c00, c01, c02, c10, c11, c12, c20, c21, c22):
+    chunk_sums[c, 0] = c00
+    chunk_sums[c, 1] = c01
+    chunk_sums[c, 2] = c02
+    chunk_sums[c, 3] = c10
+    chunk_sums[c, 4] = c11
+    chunk_sums[c, 5] = c12
+    chunk_sums[c, 6] = c20
+    chunk_sums[c, 7] = c21
+    chunk_sums[c, 8] = c22
+
+
+@nb.njit(cache=True)
+def _reduce_stress(chunk_sums, stress_sum):
+    """Add the chunks' stress sums in chunk order (the same order for any split)."""
+    for c in range(chunk_sums.shape[0]):
+        stress_sum[0, 0] += chunk_sums[c, 0]
+        stress_sum[0, 1] += chunk_sums[c, 1]
+        stress_sum[0, 2] += chunk_sums[c, 2]
+        stress_sum[1, 0] += chunk_sums[c, 3]
+        stress_sum[1, 1] += chunk_sums[c, 4]
+        stress_sum[1, 2] += chunk_sums[c, 5]
+        stress_sum[2, 0] += chunk_sums[c, 6]
+        stress_sum[2, 1] += chunk_sums[c, 7]
+        stress_sum[2, 2] += chunk_sums[c, 8]
 
 
 @nb.njit(cache=True, error_model="numpy")
-def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
-                 shear_force, normal_force, sliding,
-                 kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
-                 lengths, shear_step, strain_rate, dt,
-                 force, moment, stress_sum, hertz=None):
-    """Accumulate contact forces and moments for one step.  ``hertz``: None (linear springs)
-    or (size_type, shear modulus per size type, Poisson's ratio per size type).
+def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
+          shear_force, normal_force, sliding,
+          kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+          lengths, shear_step, strain_rate, dt,
+          force, moment, chunk_sums, cross_slot, cross, hertz):
+    """The serial pass over pairs p_lo..p_hi (whole rows of the list).  A pair whose second
+    sphere lies at or beyond ``hi`` belongs to another thread's block: its contact was computed
+    beforehand into row cross_slot[p] of ``cross`` (contact_pass_blocks), and its second
+    sphere got its share there; here it only joins its row's sums.  The stress of each CHUNK of
+    first spheres goes to chunk_sums[chunk].
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
@@ -181,12 +200,11 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
     # negative-index test (together about 5% of the pass)
     cur = -1
     fix = fiy = fiz = mix = miy = miz = 0.0
-    # the stress is summed per CHUNK of first spheres and the chunks' sums in order, as the
-    # two-phase pass does, so that both passes give the same bits (the two sum forces and
-    # moments in the same order too): the pass can follow the thread count
+    # the stress is summed per CHUNK of first spheres, and the chunks' sums in chunk order
+    # afterwards, so that the blocks of several threads give the serial pass's bits
     chunk = -1
     c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
-    for p in range(first.shape[0]):
+    for p in range(p_lo, p_hi):
         if first[p] != cur:
             if cur >= 0:
                 force[cur, 0] += fix
@@ -198,11 +216,44 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
                 fix = fiy = fiz = mix = miy = miz = 0.0
             cur = first[p]
             if cur // CHUNK != chunk:
+                if chunk >= 0:
+                    _keep_stress(chunk_sums, chunk, c00, c01, c02, c10, c11, c12, c20, c21, c22)
                 chunk = cur // CHUNK
-                _add_stress(stress_sum, c00, c01, c02, c10, c11, c12, c20, c21, c22)
                 c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
         i = np.uint64(first[p])
         j = np.uint64(second[p])
+        if second[p] >= hi:
+            # a pair reaching into another block, computed before this pass
+            q = cross_slot[p]
+            if cross[q, 6] == 0.0:
+                continue
+            fx, fy, fz = cross[q, 0], cross[q, 1], cross[q, 2]
+            cx, cy, cz = cross[q, 3], cross[q, 4], cross[q, 5]
+            dx, dy, dz = cross[q, 7], cross[q, 8], cross[q, 9]
+            n_contacts += 1
+            if cross[q, 6] == 2.0:
+                n_sliding += 1
+            if cross[q, 10] > worst:
+                worst = cross[q, 10]
+            if beta > 0.0:
+                count_next[i] += 1
+            ri = radius[i]
+            fix -= fx
+            fiy -= fy
+            fiz -= fz
+            mix -= ri * cx
+            miy -= ri * cy
+            miz -= ri * cz
+            c00 += fx * dx
+            c01 += fx * dy
+            c02 += fx * dz
+            c10 += fy * dx
+            c11 += fy * dy
+            c12 += fy * dz
+            c20 += fz * dx
+            c21 += fz * dy
+            c22 += fz * dz
+            continue
         dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
         ri = radius[i]
         rj = radius[j]
@@ -337,130 +388,127 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
         moment[cur, 0] += mix
         moment[cur, 1] += miy
         moment[cur, 2] += miz
-    _add_stress(stress_sum, c00, c01, c02, c10, c11, c12, c20, c21, c22)
+    if chunk >= 0:
+        _keep_stress(chunk_sums, chunk, c00, c01, c02, c10, c11, c12, c20, c21, c22)
     return n_contacts, n_sliding, worst
 
 
+@nb.njit(cache=True, error_model="numpy")
+def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
+                 shear_force, normal_force, sliding,
+                 kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+                 lengths, shear_step, strain_rate, dt,
+                 force, moment, stress_sum, hertz=None):
+    """Accumulate contact forces and moments for one step, on one thread.  ``hertz``: None
+    (linear springs) or (size_type, shear modulus per size type, Poisson's ratio per type).
+
+    Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
+    n = pos.shape[0]
+    chunk_sums = np.zeros(((n + CHUNK - 1) // CHUNK, 9))
+    result = _rows(0, first.shape[0], n, pos, vel, angvel, radius, surface_type, first, second,
+                   shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
+                   count_prev, count_next, lengths, shear_step, strain_rate, dt, force, moment,
+                   chunk_sums, np.zeros(0, np.int64), np.zeros((0, N_CROSS)), hertz)
+    _reduce_stress(chunk_sums, stress_sum)
+    return result
+
+
 # ----- threads --------------------------------------------------------------------------
-# The parallel pass works in two phases so that no two threads add into the same sphere and
-# every sum runs in an order fixed by the pair list alone: (1) each chunk of spheres computes
-# the contacts of its own pairs (i < j, rows of the list) into per-pair buffers and sums its
-# stress into its own slot; (2) each sphere gathers the forces of its pairs, as first sphere
-# along its row and as second sphere along the reverse index.  Results are the same for any
-# number of threads, and the same bits as the serial pass, which sums in the same order.
-CHUNK = 256      # spheres per work item: fixed, so the grouping never depends on threads
-N_CHUNK_STATS = 12   # 9 stress sums, contacts, sliding, worst overlap
+# Several threads split the spheres into blocks of whole CHUNKs (space order makes a block a
+# slab of the cell).  The few pairs whose second sphere lies in a later block are computed
+# first, into a buffer; then each block adds those to its own spheres (in list order, which
+# puts them before anything of its own block) and runs the serial pass over its rows.  Every
+# sum then runs in the serial pass's order, so any number of blocks gives the serial bits.
+CHUNK = 256      # spheres per stress sum: fixed, so the grouping never depends on threads
+N_CROSS = 11     # per pair reaching into a later block: force (3), turn (3), state, d (3), r
+
+
+def block_bounds(n, blocks):
+    """Sphere ranges of ``blocks`` blocks, on multiples of CHUNK."""
+    edges = [min(n, int(round(k * n / blocks / CHUNK)) * CHUNK) for k in range(blocks)] + [n]
+    return np.maximum.accumulate(np.array(edges, np.int64))
+
+
+def cross_slots(bounds, start, first, second):
+    """For each pair, its row in the cross buffer if its second sphere lies in a later block
+    than its first, else -1; and the number of such pairs."""
+    block = np.searchsorted(bounds, first, side="right") - 1
+    cross = second >= bounds[block + 1]
+    slot = np.full(first.shape[0], -1, np.int64)
+    slot[cross] = np.arange(int(cross.sum()))
+    return slot, int(cross.sum())
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def contact_pass_parallel(pos, vel, angvel, radius, surface_type, start, first, second,
-                          shear_force, normal_force, sliding,
-                          kn_table, ks_table, mu_table, beta, mass, count_prev,
-                          lengths, shear_step, strain_rate, dt,
-                          pair_force, pair_turn, chunk_stats, hertz=None):
-    n = start.shape[0] - 1
-    n_chunks = (n + CHUNK - 1) // CHUNK
-    for c in nb.prange(n_chunks):
-        acc = np.zeros(N_CHUNK_STATS)
-        for i in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
-            for p in range(start[i], start[i + 1]):
-                state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
-                    p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
-                    normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
-                    count_prev, lengths, shear_step, strain_rate, dt, hertz)
-                pair_force[p, 0] = fx
-                pair_force[p, 1] = fy
-                pair_force[p, 2] = fz
-                pair_turn[p, 0] = cx
-                pair_turn[p, 1] = cy
-                pair_turn[p, 2] = cz
-                if state == 0:
+def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cross,
+                        pos, vel, angvel, radius, surface_type, first, second,
+                        shear_force, normal_force, sliding,
+                        kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+                        lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
+                        chunk_sums, block_stats, hertz=None):
+    """contact_pass over the blocks ``bounds`` (block_bounds) in parallel, with its bits.
+    ``incoming``: the pairs of each sphere as second sphere, in list order
+    (neighbors.reverse_index); ``cross_slot``, ``cross``: from cross_slots for these bounds.
+    Returns what contact_pass returns."""
+    blocks = bounds.shape[0] - 1
+    # 1. pairs reaching into a later block: computed once, kept for both of their spheres
+    for b in nb.prange(blocks):
+        hi = bounds[b + 1]
+        for p in range(start[bounds[b]], start[hi]):
+            if second[p] < hi:
+                continue
+            state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
+                p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
+                normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
+                count_prev, lengths, shear_step, strain_rate, dt, hertz)
+            q = cross_slot[p]
+            cross[q, 0] = fx
+            cross[q, 1] = fy
+            cross[q, 2] = fz
+            cross[q, 3] = cx
+            cross[q, 4] = cy
+            cross[q, 5] = cz
+            cross[q, 6] = state
+            cross[q, 7] = dx
+            cross[q, 8] = dy
+            cross[q, 9] = dz
+            cross[q, 10] = r
+    # 2. each block: its spheres' shares of those pairs first, then its own rows
+    for b in nb.prange(blocks):
+        lo = bounds[b]
+        hi = bounds[b + 1]
+        own = start[lo]
+        for k in range(lo, hi):
+            rk = radius[k]
+            for t in range(incoming_start[k], incoming_start[k + 1]):
+                p = incoming[t]
+                if p >= own:
+                    break
+                q = cross_slot[p]
+                if cross[q, 6] == 0.0:
                     continue
-                acc[0] += fx * dx
-                acc[1] += fx * dy
-                acc[2] += fx * dz
-                acc[3] += fy * dx
-                acc[4] += fy * dy
-                acc[5] += fy * dz
-                acc[6] += fz * dx
-                acc[7] += fz * dy
-                acc[8] += fz * dz
-                acc[9] += 1.0
-                if state == 2:
-                    acc[10] += 1.0
-                if r > acc[11]:
-                    acc[11] = r
-        for k in range(N_CHUNK_STATS):
-            chunk_stats[c, k] = acc[k]
-
-
-@nb.njit(cache=True, parallel=True)
-def gather_pair_forces(start, incoming_start, incoming, radius, normal_force, pair_force,
-                       pair_turn, force, moment, count_next, count):
-    """Phase 2: force and moment of every sphere from its pairs, in the serial pass's order:
-    first the pairs where it is the second sphere (list order), then the sum of its own row
-    added at once (so that both passes give the same bits)."""
-    n = start.shape[0] - 1
-    for k in nb.prange(n):
-        r = radius[k]
-        fx = fy = fz = 0.0
-        mx = my = mz = 0.0
-        z = 0
-        for q in range(incoming_start[k], incoming_start[k + 1]):   # k is second: +F
-            p = incoming[q]
-            fx += pair_force[p, 0]
-            fy += pair_force[p, 1]
-            fz += pair_force[p, 2]
-            mx -= r * pair_turn[p, 0]
-            my -= r * pair_turn[p, 1]
-            mz -= r * pair_turn[p, 2]
-            if normal_force[p] > 0.0:
-                z += 1
-        if start[k + 1] > start[k]:
-            ox = oy = oz = 0.0
-            px = py = pz = 0.0
-            for p in range(start[k], start[k + 1]):       # k is the first sphere: -F
-                ox -= pair_force[p, 0]
-                oy -= pair_force[p, 1]
-                oz -= pair_force[p, 2]
-                px -= r * pair_turn[p, 0]
-                py -= r * pair_turn[p, 1]
-                pz -= r * pair_turn[p, 2]
-                if normal_force[p] > 0.0:
-                    z += 1
-            fx += ox
-            fy += oy
-            fz += oz
-            mx += px
-            my += py
-            mz += pz
-        force[k, 0] = fx
-        force[k, 1] = fy
-        force[k, 2] = fz
-        moment[k, 0] = mx
-        moment[k, 1] = my
-        moment[k, 2] = mz
-        if count:
-            count_next[k] = z
-
-
-@nb.njit(cache=True)
-def reduce_chunk_stats(chunk_stats, stress_sum):
-    """Sum the chunks' stress in chunk order; returns (contacts, sliding, worst)."""
+                force[k, 0] += cross[q, 0]
+                force[k, 1] += cross[q, 1]
+                force[k, 2] += cross[q, 2]
+                moment[k, 0] -= rk * cross[q, 3]
+                moment[k, 1] -= rk * cross[q, 4]
+                moment[k, 2] -= rk * cross[q, 5]
+                if beta > 0.0:
+                    count_next[k] += 1
+        n_c, n_s, worst = _rows(own, start[hi], hi, pos, vel, angvel, radius, surface_type,
+                                first, second, shear_force, normal_force, sliding, kn_table,
+                                ks_table, mu_table, beta, mass, count_prev, count_next, lengths,
+                                shear_step, strain_rate, dt, force, moment, chunk_sums,
+                                cross_slot, cross, hertz)
+        block_stats[b, 0] = n_c
+        block_stats[b, 1] = n_s
+        block_stats[b, 2] = worst
+    _reduce_stress(chunk_sums, stress_sum)
     n_c = 0
     n_s = 0
     worst = 0.0
-    for c in range(chunk_stats.shape[0]):
-        stress_sum[0, 0] += chunk_stats[c, 0]
-        stress_sum[0, 1] += chunk_stats[c, 1]
-        stress_sum[0, 2] += chunk_stats[c, 2]
-        stress_sum[1, 0] += chunk_stats[c, 3]
-        stress_sum[1, 1] += chunk_stats[c, 4]
-        stress_sum[1, 2] += chunk_stats[c, 5]
-        stress_sum[2, 0] += chunk_stats[c, 6]
-        stress_sum[2, 1] += chunk_stats[c, 7]
-        stress_sum[2, 2] += chunk_stats[c, 8]
-        n_c += int(chunk_stats[c, 9])
-        n_s += int(chunk_stats[c, 10])
-        worst = max(worst, chunk_stats[c, 11])
+    for b in range(blocks):
+        n_c += int(block_stats[b, 0])
+        n_s += int(block_stats[b, 1])
+        worst = max(worst, block_stats[b, 2])
     return n_c, n_s, worst

@@ -26,15 +26,21 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_L
                       STATUS_REBUILD, run_steps)
 
 DEFAULT_SEED = 10001
-# From this many spheres on, the contact pass runs in two phases over threads (contact.py),
-# and motion and wrapping over fixed chunks; on one thread the serial contact pass, which
-# gives the same bits (tests/test_threads.py), so results never depend on the thread count.
+# From this many spheres on, the contact pass runs over blocks of spheres, one per thread
+# (contact.contact_pass_blocks), and motion and wrapping over fixed chunks: the same bits as the
+# serial passes for any number of threads (tests/test_threads.py).
 THREADED_FROM = 4000
 # From this many spheres on, the spheres are stored in space order, sorted again every
 # SORT_EVERY cycles of the run's own count (sort_spheres): neighbours then lie near each other
 # in memory.  Smaller scenes fit the caches and are never reordered (bench/spatial_order.py).
 SORT_FROM = 4000
 SORT_EVERY = 1000
+
+
+def _thread_count():
+    """How many threads the parallel passes split their work for (numba's setting; the
+    split never changes the results)."""
+    return numba.get_num_threads()
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 # Verlet skin, of the smallest radius.  A pure cost setting (every pair in range is listed
@@ -763,19 +769,21 @@ class Simulation:
         c.valid = True
         self._threaded = None
 
-    def _threaded_buffers(self):
-        """Buffers of the two-phase parallel contact pass, or None below THREADED_FROM."""
+    def _threaded_buffers(self, blocks=1):
+        """Blocks and buffers of the threaded contact pass (contact.contact_pass_blocks) for
+        ``blocks`` blocks, or None below THREADED_FROM; kept while the list and the block count
+        stay the same."""
         s, c = self.scene.spheres, self.scene.contacts
         if s.count < THREADED_FROM:
             return None
         buf = getattr(self, "_threaded", None)
-        if buf is None or buf[0] is not c.start:
-            from .contact import CHUNK, N_CHUNK_STATS
+        if buf is None or buf[1] is not c.start or buf[0].shape[0] != blocks + 1:
+            from .contact import CHUNK, N_CROSS, block_bounds, cross_slots
+            bounds = block_bounds(s.count, blocks)
             incoming_start, incoming = neighbors.reverse_index(s.count, c.second)
-            npairs = c.second.shape[0]
-            buf = (c.start, incoming_start, incoming, np.zeros((npairs, 3)),
-                   np.zeros((npairs, 3)),
-                   np.zeros(((s.count + CHUNK - 1) // CHUNK, N_CHUNK_STATS)))
+            slot, n_cross = cross_slots(bounds, c.start, c.first, c.second)
+            buf = (bounds, c.start, incoming_start, incoming, slot, np.zeros((n_cross, N_CROSS)),
+                   np.zeros(((s.count + CHUNK - 1) // CHUNK, 9)), np.zeros((blocks, 3)))
             self._threaded = buf
         return buf
 
@@ -914,7 +922,7 @@ class Simulation:
             lub_params, lub_work = self._lubrication_arrays()
             # (the thread count is read here: numba cannot cache a kernel that asks for it)
             lubrication = (float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
-                           numba.get_num_threads(), lub_work)
+                           _thread_count(), lub_work)
         else:
             lubrication = None
         mat = sc.materials
@@ -932,10 +940,8 @@ class Simulation:
                     bool(np.any(fixed)))
 
         def threaded_buffers():
-            if s.count < THREADED_FROM:
-                return None
-            # on one thread the serial contact pass (same bits, without the buffers' traffic)
-            return self._threaded_buffers() + (numba.get_num_threads() == 1,)
+            # a block per thread: any number of blocks gives the same bits
+            return self._threaded_buffers(_thread_count())
 
         fixity, walls, has_fixity = held_and_walls()
         done = 0

@@ -14,8 +14,7 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import (contact_pass, contact_pass_parallel, gather_pair_forces,
-                      reduce_chunk_stats)
+from .contact import contact_pass, contact_pass_blocks
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .motion import advance, advance_parallel
@@ -59,9 +58,9 @@ def run_steps(max_steps, dt,
     linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
     params) of walls.wall_update; ``threaded``: None for the serial passes, else the
-    buffers (start, incoming_start, incoming, pair_force, pair_turn, chunk_stats) of the
-    two-phase parallel pass (contact.py) and a flag: on one thread, the serial contact pass
-    instead (it gives the same bits, and the motion keeps its fixed chunks)."""
+    blocks and buffers (bounds, start, incoming_start, incoming, cross_slot, cross,
+    chunk_sums, block_stats) of contact.contact_pass_blocks, and motion and wrapping over
+    fixed chunks of spheres (the same bits as the serial passes for any number of blocks)."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -103,22 +102,21 @@ def run_steps(max_steps, dt,
             n_c = int(contact_result[0])
             n_s = int(contact_result[1])
             worst = contact_result[2]
-        elif threaded is None or threaded[6]:
+        elif threaded is None or threaded[0].shape[0] == 2:     # (one block: serial)
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
                 mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
         else:
-            t_start, t_in_start, t_in, t_force, t_turn, t_stats, _one = threaded
-            contact_pass_parallel(
-                pos, vel, angvel, radius, surface_type, t_start, first, second,
+            t_bounds, t_start, t_in_start, t_in, t_slot, t_cross, t_chunks, t_blocks = threaded
+            n_c, n_s, worst = contact_pass_blocks(
+                t_bounds, t_start, t_in_start, t_in, t_slot, t_cross,
+                pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                mass, count_prev, lengths, shear_step, strain_rate, dt,
-                t_force, t_turn, t_stats, hertz)
-            gather_pair_forces(t_start, t_in_start, t_in, radius, normal_force, t_force, t_turn,
-                               force, moment, count_next, beta > 0.0)
-            n_c, n_s, worst = reduce_chunk_stats(t_stats, stress_sum)
+                mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
+                t_chunks, t_blocks, hertz)
         if beta > 0.0:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
