@@ -1,5 +1,5 @@
-"""The two-phase threaded contact pass: same results for any thread count, and the same
-physics as the serial pass (to rounding)."""
+"""The threaded contact pass (blocks of spheres, one per thread): the same bits as the serial
+pass for any number of threads or blocks."""
 import copy
 import math
 
@@ -50,7 +50,7 @@ def state(sim):
 
 def test_threaded_pass_is_used_and_independent_of_threads(scene):
     """One thread runs the serial contact pass over the threaded scene's buffers, two run the
-    two-phase pass: the same bits, step after step."""
+    block pass: the same bits, step after step."""
     one = run(scene, 1)
     two = run(scene, 2)
     assert one._threaded is not None
@@ -59,7 +59,7 @@ def test_threaded_pass_is_used_and_independent_of_threads(scene):
 
 
 def test_threaded_pass_matches_the_serial_pass(scene, monkeypatch):
-    """The two-phase pass sums every force, moment and the stress in the serial pass's order,
+    """The block pass sums every force, moment and the stress in the serial pass's order,
     so a scene run wholly serial (as below THREADED_FROM) follows the threaded run bit for
     bit, even over steps enough for the packing's chaos to amplify any rounding."""
     threaded = run(scene, 2)
