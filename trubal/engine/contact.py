@@ -423,24 +423,44 @@ CHUNK = 256      # spheres per stress sum: fixed, so the grouping never depends 
 N_CROSS = 11     # per pair reaching into a later block: force (3), turn (3), state, d (3), r
 
 
-def block_bounds(n, blocks):
-    """Sphere ranges of ``blocks`` blocks, on multiples of CHUNK."""
-    edges = [min(n, int(round(k * n / blocks / CHUNK)) * CHUNK) for k in range(blocks)] + [n]
-    return np.maximum.accumulate(np.array(edges, np.int64))
+def _cross(bounds, first, second):
+    """Which pairs reach from their first sphere's block into a later block."""
+    block = np.searchsorted(bounds, first, side="right") - 1
+    return second >= bounds[block + 1]
+
+
+def block_bounds(start, first, second, blocks):
+    """Sphere ranges of ``blocks`` blocks, on multiples of CHUNK, with about the same work in
+    each: a block's own pairs to compute (the pairs reaching into a later block are shared out
+    evenly apart from the blocks, see contact_pass_blocks)."""
+    n = start.shape[0] - 1
+    edges = np.array([min(n, int(round(k * n / blocks / CHUNK)) * CHUNK)
+                      for k in range(blocks)] + [n], np.int64)
+    bounds = np.maximum.accumulate(edges)
+    if blocks == 1 or n == 0 or first.shape[0] == 0:
+        return bounds
+    # once more with the work each chunk of spheres has left after the pairs between blocks
+    own = ~_cross(bounds, first, second)
+    chunk_of = first // CHUNK
+    work = np.bincount(chunk_of[own], minlength=(n + CHUNK - 1) // CHUNK).astype(float)
+    done = np.concatenate([[0.0], np.cumsum(work)])
+    cuts = np.searchsorted(done, np.arange(1, blocks) * done[-1] / blocks)
+    edges = np.concatenate([[0], np.minimum(cuts * CHUNK, n), [n]]).astype(np.int64)
+    return np.maximum.accumulate(edges)
 
 
 def cross_slots(bounds, start, first, second):
-    """For each pair, its row in the cross buffer if its second sphere lies in a later block
-    than its first, else -1; and the number of such pairs."""
-    block = np.searchsorted(bounds, first, side="right") - 1
-    cross = second >= bounds[block + 1]
+    """(slot, pairs): for each pair its row in the buffer of pairs between blocks (-1 if its
+    second sphere lies in its first's block), and those pairs' list indices."""
+    cross = _cross(bounds, first, second)
+    pairs = np.flatnonzero(cross).astype(np.int64)
     slot = np.full(first.shape[0], -1, np.int64)
-    slot[cross] = np.arange(int(cross.sum()))
-    return slot, int(cross.sum())
+    slot[pairs] = np.arange(pairs.shape[0])
+    return slot, pairs
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cross,
+def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross,
                         pos, vel, angvel, radius, surface_type, first, second,
                         shear_force, normal_force, sliding,
                         kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
@@ -448,20 +468,20 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
                         chunk_sums, block_stats, hertz=None):
     """contact_pass over the blocks ``bounds`` (block_bounds) in parallel, with its bits.
     ``incoming``: the pairs of each sphere as second sphere, in list order
-    (neighbors.reverse_index); ``cross_slot``, ``cross``: from cross_slots for these bounds.
-    Returns what contact_pass returns."""
+    (neighbors.reverse_index); ``cross_slot``, ``cross_pairs``: from cross_slots for these
+    bounds; ``cross``: their buffer.  Returns what contact_pass returns."""
     blocks = bounds.shape[0] - 1
     # 1. pairs reaching into a later block: computed once, kept for both of their spheres
+    # (shared out evenly: they all belong to the earlier blocks)
+    n_cross = cross_pairs.shape[0]
+    per = (n_cross + blocks - 1) // blocks
     for b in nb.prange(blocks):
-        hi = bounds[b + 1]
-        for p in range(start[bounds[b]], start[hi]):
-            if second[p] < hi:
-                continue
+        for q in range(b * per, min(n_cross, (b + 1) * per)):
+            p = cross_pairs[q]
             state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
                 p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
                 normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
                 count_prev, lengths, shear_step, strain_rate, dt, hertz)
-            q = cross_slot[p]
             cross[q, 0] = fx
             cross[q, 1] = fy
             cross[q, 2] = fz

@@ -58,8 +58,8 @@ def run_steps(max_steps, dt,
     linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
     params) of walls.wall_update; ``threaded``: None for the serial passes, else the
-    blocks and buffers (bounds, start, incoming_start, incoming, cross_slot, cross,
-    chunk_sums, block_stats) of contact.contact_pass_blocks, and motion and wrapping over
+    blocks and buffers (bounds, start, incoming_start, incoming, cross_slot, cross_pairs,
+    cross, chunk_sums, block_stats) of contact.contact_pass_blocks, and motion and wrapping over
     fixed chunks of spheres (the same bits as the serial passes for any number of blocks)."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
@@ -109,9 +109,10 @@ def run_steps(max_steps, dt,
                 mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
         else:
-            t_bounds, t_start, t_in_start, t_in, t_slot, t_cross, t_chunks, t_blocks = threaded
+            (t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross, t_chunks,
+             t_blocks) = threaded
             n_c, n_s, worst = contact_pass_blocks(
-                t_bounds, t_start, t_in_start, t_in, t_slot, t_cross,
+                t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross,
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
                 mass, count_prev, count_next,
