@@ -238,140 +238,126 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
             if beta > 0.0:
                 count_next[i] += 1
             ri = radius[i]
-            fix -= fx
-            fiy -= fy
-            fiz -= fz
-            mix -= ri * cx
-            miy -= ri * cy
-            miz -= ri * cz
-            c00 += fx * dx
-            c01 += fx * dy
-            c02 += fx * dz
-            c10 += fy * dx
-            c11 += fy * dy
-            c12 += fy * dz
-            c20 += fz * dx
-            c21 += fz * dy
-            c22 += fz * dz
-            continue
-        dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
-        ri = radius[i]
-        rj = radius[j]
-        d2 = dx * dx + dy * dy + dz * dz
-        reach = ri + rj
-        if d2 >= reach * reach:
-            if normal_force[p] != 0.0 or sliding[p] != 0:
-                shear_force[p, 0] = 0.0
-                shear_force[p, 1] = 0.0
-                shear_force[p, 2] = 0.0
-                normal_force[p] = 0.0
-                sliding[p] = 0
-            continue
-        dist = np.sqrt(d2)
-        inv = 1.0 / dist
-        nx, ny, nz = dx * inv, dy * inv, dz * inv
-        overlap = reach - dist
-        ti = np.uint64(surface_type[i])
-        tj = np.uint64(surface_type[j])
-        mu = mu_table[ti, tj]
-        if hertz is None:
-            kn = kn_table[ti, tj]
-            ks = ks_table[ti, tj]
-            fn = kn * overlap
         else:
-            kn, ks, fn = hertz_stiffness(hertz, i, j, ri, rj, overlap, kn_table[ti, tj],
-                                         ks_table[ti, tj])
-        # velocity of j's contact point relative to i's, including the affine field
-        wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
-        wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
-        vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
-        vy = vel[j, 1] - vel[i, 1] + ed22 * dy
-        vz = vel[j, 2] - vel[i, 2] + ed33 * dz
-        # - (wj x rj n) - (wi x ri n)
-        vx -= rj * (wjy * nz - wjz * ny) + ri * (wiy * nz - wiz * ny)
-        vy -= rj * (wjz * nx - wjx * nz) + ri * (wiz * nx - wix * nz)
-        vz -= rj * (wjx * ny - wjy * nx) + ri * (wix * ny - wiy * nx)
-        vn = vx * nx + vy * ny + vz * nz
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        # carried shear force: turn it into the current tangent plane, keep its size
-        sx, sy, sz = shear_force[p, 0], shear_force[p, 1], shear_force[p, 2]
-        old = sx * sx + sy * sy + sz * sz
-        sn = sx * nx + sy * ny + sz * nz
-        sx -= sn * nx
-        sy -= sn * ny
-        sz -= sn * nz
-        if old > 0.0:
-            now = sx * sx + sy * sy + sz * sz
-            if now > 0.0:
-                # back to the carried size: sqrt(old / now) = sqrt(1 + q); a series when the
-                # tilt is small (always, in practice), none when the force lay mostly along
-                # the normal (then what is left is rounding, not a shear force to restore)
-                q = sn * sn / now
-                if q < 1e-3:
-                    f = 1.0 + q * (0.5 - 0.125 * q)
-                elif q < 1.0:
-                    f = np.sqrt(1.0 + q)
-                else:
-                    f = 1.0
+            dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
+            ri = radius[i]
+            rj = radius[j]
+            d2 = dx * dx + dy * dy + dz * dz
+            reach = ri + rj
+            if d2 >= reach * reach:
+                if normal_force[p] != 0.0 or sliding[p] != 0:
+                    shear_force[p, 0] = 0.0
+                    shear_force[p, 1] = 0.0
+                    shear_force[p, 2] = 0.0
+                    normal_force[p] = 0.0
+                    sliding[p] = 0
+                continue
+            dist = np.sqrt(d2)
+            inv = 1.0 / dist
+            nx, ny, nz = dx * inv, dy * inv, dz * inv
+            overlap = reach - dist
+            ti = np.uint64(surface_type[i])
+            tj = np.uint64(surface_type[j])
+            mu = mu_table[ti, tj]
+            if hertz is None:
+                kn = kn_table[ti, tj]
+                ks = ks_table[ti, tj]
+                fn = kn * overlap
+            else:
+                kn, ks, fn = hertz_stiffness(hertz, i, j, ri, rj, overlap, kn_table[ti, tj],
+                                             ks_table[ti, tj])
+            # velocity of j's contact point relative to i's, including the affine field
+            wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
+            wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
+            vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
+            vy = vel[j, 1] - vel[i, 1] + ed22 * dy
+            vz = vel[j, 2] - vel[i, 2] + ed33 * dz
+            # - (wj x rj n) - (wi x ri n)
+            vx -= rj * (wjy * nz - wjz * ny) + ri * (wiy * nz - wiz * ny)
+            vy -= rj * (wjz * nx - wjx * nz) + ri * (wiz * nx - wix * nz)
+            vz -= rj * (wjx * ny - wjy * nx) + ri * (wix * ny - wiy * nx)
+            vn = vx * nx + vy * ny + vz * nz
+            tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+            # carried shear force: turn it into the current tangent plane, keep its size
+            sx, sy, sz = shear_force[p, 0], shear_force[p, 1], shear_force[p, 2]
+            old = sx * sx + sy * sy + sz * sz
+            sn = sx * nx + sy * ny + sz * nz
+            sx -= sn * nx
+            sy -= sn * ny
+            sz -= sn * nz
+            if old > 0.0:
+                now = sx * sx + sy * sy + sz * sz
+                if now > 0.0:
+                    # back to the carried size: sqrt(old / now) = sqrt(1 + q); a series when the
+                    # tilt is small (always, in practice), none when the force lay mostly along
+                    # the normal (then what is left is rounding, not a shear force to restore)
+                    q = sn * sn / now
+                    if q < 1e-3:
+                        f = 1.0 + q * (0.5 - 0.125 * q)
+                    elif q < 1.0:
+                        f = np.sqrt(1.0 + q)
+                    else:
+                        f = 1.0
+                    sx *= f
+                    sy *= f
+                    sz *= f
+            sx -= ks * tx * dt
+            sy -= ks * ty * dt
+            sz -= ks * tz * dt
+            limit = mu * fn
+            s2 = sx * sx + sy * sy + sz * sz
+            slide = 0
+            if s2 > limit * limit:
+                f = limit / np.sqrt(s2) if s2 > 0.0 else 0.0
                 sx *= f
                 sy *= f
                 sz *= f
-        sx -= ks * tx * dt
-        sy -= ks * ty * dt
-        sz -= ks * tz * dt
-        limit = mu * fn
-        s2 = sx * sx + sy * sy + sz * sz
-        slide = 0
-        if s2 > limit * limit:
-            f = limit / np.sqrt(s2) if s2 > 0.0 else 0.0
-            sx *= f
-            sy *= f
-            sz *= f
-            slide = 1
-            n_sliding += 1
-        shear_force[p, 0] = sx
-        shear_force[p, 1] = sy
-        shear_force[p, 2] = sz
-        normal_force[p] = fn
-        sliding[p] = slide
-        n_contacts += 1
-        r = overlap / min(ri, rj)
-        if r > worst:
-            worst = r
-        # total force on j
-        fx = fn * nx + sx
-        fy = fn * ny + sy
-        fz = fn * nz + sz
-        if beta > 0.0:
-            share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
-            cn = beta * kn
-            cn = cn * vn / (1.0 + cn * share)
-            cs = beta * ks
-            cs = cs / (1.0 + 3.5 * cs * share)
-            fx -= cn * nx + cs * tx
-            fy -= cn * ny + cs * ty
-            fz -= cn * nz + cs * tz
-            count_next[i] += 1
-            count_next[j] += 1
-        force[j, 0] += fx
-        force[j, 1] += fy
-        force[j, 2] += fz
+                slide = 1
+                n_sliding += 1
+            shear_force[p, 0] = sx
+            shear_force[p, 1] = sy
+            shear_force[p, 2] = sz
+            normal_force[p] = fn
+            sliding[p] = slide
+            n_contacts += 1
+            r = overlap / min(ri, rj)
+            if r > worst:
+                worst = r
+            # total force on j
+            fx = fn * nx + sx
+            fy = fn * ny + sy
+            fz = fn * nz + sz
+            if beta > 0.0:
+                share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
+                cn = beta * kn
+                cn = cn * vn / (1.0 + cn * share)
+                cs = beta * ks
+                cs = cs / (1.0 + 3.5 * cs * share)
+                fx -= cn * nx + cs * tx
+                fy -= cn * ny + cs * ty
+                fz -= cn * nz + cs * tz
+                count_next[i] += 1
+                count_next[j] += 1
+            force[j, 0] += fx
+            force[j, 1] += fy
+            force[j, 2] += fz
+            # moments of the tangential part about each centre: both are -r (n x Ft)
+            ftx = fx - (fx * nx + fy * ny + fz * nz) * nx
+            fty = fy - (fx * nx + fy * ny + fz * nz) * ny
+            ftz = fz - (fx * nx + fy * ny + fz * nz) * nz
+            cx = ny * ftz - nz * fty
+            cy = nz * ftx - nx * ftz
+            cz = nx * fty - ny * ftx
+            moment[j, 0] -= rj * cx
+            moment[j, 1] -= rj * cy
+            moment[j, 2] -= rj * cz
+        # sphere i's row sums and the chunk's stress, whoever computed the pair
         fix -= fx
         fiy -= fy
         fiz -= fz
-        # moments of the tangential part about each centre: both are -r (n x Ft)
-        ftx = fx - (fx * nx + fy * ny + fz * nz) * nx
-        fty = fy - (fx * nx + fy * ny + fz * nz) * ny
-        ftz = fz - (fx * nx + fy * ny + fz * nz) * nz
-        cx = ny * ftz - nz * fty
-        cy = nz * ftx - nx * ftz
-        cz = nx * fty - ny * ftx
         mix -= ri * cx
         miy -= ri * cy
         miz -= ri * cz
-        moment[j, 0] -= rj * cx
-        moment[j, 1] -= rj * cy
-        moment[j, 2] -= rj * cz
         c00 += fx * dx
         c01 += fx * dy
         c02 += fx * dz

@@ -101,17 +101,22 @@ def inherit_pair_store(old, new, source):
 
 
 @nb.njit(cache=True, inline="always")
-def _gap(pos, radius, i, j, lengths, shear_step, hmax):
-    """(within HMAX, branch vector (3), centre distance, surface gap) of a listed pair."""
+def _pair(p, pos, radius, first, second, lengths, shear_step, hmax, fz_out, st_out):
+    """Listed pair p for phase 1: (within HMAX, i, j, branch vector (3), unit normal (3),
+    surface gap).  Its outputs start as 'beyond HMAX, no force'."""
+    i = np.uint64(first[p])
+    j = np.uint64(second[p])
+    st_out[p] = -1
+    fz_out[p] = 0.0
     dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
     rr = radius[i] + radius[j]
     d2 = dx * dx + dy * dy + dz * dz
     reach = rr + hmax
     if d2 > reach * reach:
-        return False, dx, dy, dz, 0.0, 0.0
+        return False, i, j, dx, dy, dz, 0.0, 0.0, 0.0, 0.0
     dist = np.sqrt(d2)
-    h0 = dist - rr
-    return h0 <= hmax, dx, dy, dz, dist, h0
+    inv = 1.0 / dist
+    return dist - rr <= hmax, i, j, dx, dy, dz, dx * inv, dy * inv, dz * inv, dist - rr
 
 
 @nb.njit(cache=True, inline="always")
@@ -193,15 +198,10 @@ def _closed_forces(lo, hi, pos, vel, radius, first, second, lengths, shear_step,
     hmin = params[P_HMIN]
     cavitation = int(params[P_CAV]) != CAV_NONE
     for p in range(lo, hi):
-        i = np.uint64(first[p])
-        j = np.uint64(second[p])
-        st_out[p] = -1
-        fz_out[p] = 0.0
-        near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+        near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second, lengths,
+                                                       shear_step, hmax, fz_out, st_out)
         if not near:
             continue
-        inv = 1.0 / dist
-        nx, ny, nz = dx * inv, dy * inv, dz * inv
         w = _normal_rate(vel, i, j, nx, ny, nz, dx, dy, dz, strain_rate)
         coef = squeeze_coefficient(radius[i], radius[j], h0, eta, hmin)
         # squeeze_force: c V, or none for a separating pair with cavitation
@@ -218,15 +218,10 @@ def _table_forces(lo, hi, pos, vel, angvel, radius, first, second, lengths, shea
     hmin = params[P_HMIN]
     thesis = int(params[P_DB_SCALING]) == 1
     for p in range(lo, hi):
-        i = np.uint64(first[p])
-        j = np.uint64(second[p])
-        st_out[p] = -1
-        fz_out[p] = 0.0
-        near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+        near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second, lengths,
+                                                       shear_step, hmax, fz_out, st_out)
         if not near:
             continue
-        inv = 1.0 / dist
-        nx, ny, nz = dx * inv, dy * inv, dz * inv
         # the squeeze coefficient serves the look-up's radius scaling and the implicit test
         c_unit = squeeze_coefficient(radius[i], radius[j], h0, 1.0, hmin)
         if thesis:
@@ -261,17 +256,12 @@ def _solver_forces(lo, hi, lane, pos, vel, angvel, radius, first, second, length
     hmin = params[P_HMIN]
     mwork = work[LW_HEADER + lane * scratch:LW_HEADER + (lane + 1) * scratch]
     for p in range(lo, hi):
-        i = np.uint64(first[p])
-        j = np.uint64(second[p])
-        st_out[p] = -1
-        fz_out[p] = 0.0
-        near, dx, dy, dz, dist, h0 = _gap(pos, radius, i, j, lengths, shear_step, hmax)
+        near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second, lengths,
+                                                       shear_step, hmax, fz_out, st_out)
         if not near:
             if warm:
                 work[store + p * slot] = 0.0
             continue
-        inv = 1.0 / dist
-        nx, ny, nz = dx * inv, dy * inv, dz * inv
         w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy,
                                                       dz, strain_rate)
         if warm:
