@@ -941,7 +941,10 @@ class Simulation:
                     bool(np.any(fixed)))
 
         def threaded_buffers():
-            # a block per thread: any number of blocks gives the same bits
+            # a block per thread: any number of blocks gives the same bits (and asking numba
+            # for its thread count costs microseconds: small scenes do not ask)
+            if s.count < THREADED_FROM:
+                return None
             return self._threaded_buffers(_thread_count())
 
         fixity, walls, has_fixity = held_and_walls()
