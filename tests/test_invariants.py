@@ -105,3 +105,8 @@ def test_neighbor_list_matches_brute_force(shear_step):
     for i in range(400):
         seg = second[start[i]:start[i + 1]]
         assert np.all(np.diff(seg) > 0)
+    # scanned in parallel ranges (large scenes): the very same list
+    for lanes in (2, 3, 7):
+        again = neighbors.build_neighbor_list(pos, rad, L, shear_step, layout, margin, lanes)
+        for a, b in zip((start, first, second), again):
+            assert np.array_equal(a, b)

@@ -452,7 +452,8 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
                         kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
                         lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                         chunk_sums, block_stats, hertz=None):
-    """contact_pass over the blocks ``bounds`` (block_bounds) in parallel, with its bits.
+    """contact_pass over the blocks ``bounds`` (block_bounds) in parallel, with its bits; it
+    sets force and moment (contact_pass adds to them).
     ``incoming``: the pairs of each sphere as second sphere, in list order
     (neighbors.reverse_index); ``cross_slot``, ``cross_pairs``: from cross_slots for these
     bounds; ``cross``: their buffer.  Returns what contact_pass returns."""
@@ -485,6 +486,13 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
         hi = bounds[b + 1]
         own = start[lo]
         for k in range(lo, hi):
+            # (the block clears its own spheres: the step loop leaves that to this pass)
+            force[k, 0] = 0.0
+            force[k, 1] = 0.0
+            force[k, 2] = 0.0
+            moment[k, 0] = 0.0
+            moment[k, 1] = 0.0
+            moment[k, 2] = 0.0
             rk = radius[k]
             for t in range(incoming_start[k], incoming_start[k + 1]):
                 p = incoming[t]

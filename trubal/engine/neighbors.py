@@ -74,22 +74,20 @@ def _box_range(lo, hi, width, nbox, out):
 
 
 @nb.njit(cache=True)
-def _scan(pos, radius, lengths, shear_step, layout, margin, counts, members, fill_mode,
-          start, second):
-    """One pass over all spheres: count neighbours (fill_mode False) or write them sorted."""
+def _scan(lo, hi, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
+          fill_mode, start, second):
+    """One pass over spheres lo..hi: count neighbours (fill_mode False) or write them sorted.
+    Each sphere's row depends on nothing but the positions, so ranges can run in parallel."""
     n = pos.shape[0]
     nbx, nby, nbz = layout[0], layout[1], layout[2]
     wx, wy, wz = lengths[0] / nbx, lengths[1] / nby, lengths[2] / nbz
-    rmax = 0.0
-    for i in range(n):
-        rmax = max(rmax, radius[i])
     mark = np.full(n, -1, np.int64)
     xs = np.empty(max(nbx, 8), np.int64)
     ys = np.empty(max(nby, 8), np.int64)
     zs = np.empty(max(nbz, 8), np.int64)
     buf = np.empty(n, np.int64)
     total = 0
-    for i in range(n):
+    for i in range(lo, hi):
         reach = radius[i] + rmax + margin
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         m = 0
@@ -142,17 +140,43 @@ def _scan(pos, radius, lengths, shear_step, layout, margin, counts, members, fil
     return total
 
 
+@nb.njit(cache=True, parallel=True)
+def _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
+                fill_mode, start, second):
+    """_scan over ``lanes`` equal ranges of spheres in parallel (the same rows for any
+    number of lanes)."""
+    n = pos.shape[0]
+    per = (n + lanes - 1) // lanes
+    for lane in nb.prange(lanes):
+        _scan(min(n, lane * per), min(n, (lane + 1) * per), pos, radius, rmax, lengths,
+              shear_step, layout, margin, counts, members, fill_mode, start, second)
+
+
 @nb.njit(cache=True)
-def build_neighbor_list(pos, radius, lengths, shear_step, layout, margin):
+def build_neighbor_list(pos, radius, lengths, shear_step, layout, margin, lanes=1):
+    """The list (start, first, second); ``lanes`` > 1 scans ranges of spheres in parallel."""
     n = pos.shape[0]
     counts, members = _sort_into_boxes(pos, lengths, layout)
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radius[i])
     start = np.zeros(n + 1, np.int64)
     dummy = np.empty(0, np.int64)
-    _scan(pos, radius, lengths, shear_step, layout, margin, counts, members, False, start, dummy)
+    if lanes > 1:
+        _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts,
+                    members, False, start, dummy)
+    else:
+        _scan(0, n, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
+              False, start, dummy)
     for i in range(n):
         start[i + 1] += start[i]
     second = np.empty(start[n], np.int64)
-    _scan(pos, radius, lengths, shear_step, layout, margin, counts, members, True, start, second)
+    if lanes > 1:
+        _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts,
+                    members, True, start, second)
+    else:
+        _scan(0, n, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
+              True, start, second)
     first = np.empty(start[n], np.int64)
     for i in range(n):
         for p in range(start[i], start[i + 1]):

@@ -751,8 +751,9 @@ class Simulation:
         if self._layout is None or not np.array_equal(layout, self._layout):
             self.box_note = note
             self._layout = layout
+        lanes = _thread_count() if s.count >= THREADED_FROM else 1
         start, first, second = neighbors.build_neighbor_list(
-            s.position, s.radius, cell.lengths, cell.shear_step, layout, margin)
+            s.position, s.radius, cell.lengths, cell.shear_step, layout, margin, lanes)
         w = self.scene.walls
         if w.on:
             self._wall_members()

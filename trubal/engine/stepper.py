@@ -85,8 +85,9 @@ def run_steps(max_steps, dt,
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
-        force[:, :] = 0.0
-        moment[:, :] = 0.0
+        if threaded is None or threaded[0].shape[0] == 2:
+            force[:, :] = 0.0     # (the block pass clears each block's spheres itself)
+            moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
         shear_step = cell_scalars[CELL_SHEAR_STEP]
         if threaded is None and lubrication is not None:
