@@ -153,34 +153,27 @@ def _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, c
 
 
 @nb.njit(cache=True)
+def _scan_all(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
+              fill_mode, start, second):
+    _scan(0, pos.shape[0], pos, radius, rmax, lengths, shear_step, layout, margin, counts,
+          members, fill_mode, start, second)
+
+
 def build_neighbor_list(pos, radius, lengths, shear_step, layout, margin, lanes=1):
-    """The list (start, first, second); ``lanes`` > 1 scans ranges of spheres in parallel."""
+    """The list (start, first, second).  ``lanes`` > 1 scans ranges of spheres in parallel
+    (large scenes; a separate kernel, so that small ones never compile it)."""
     n = pos.shape[0]
     counts, members = _sort_into_boxes(pos, lengths, layout)
-    rmax = 0.0
-    for i in range(n):
-        rmax = max(rmax, radius[i])
+    rmax = float(radius.max()) if n else 0.0
+    scan = _scan_lanes if lanes > 1 else _scan_all
     start = np.zeros(n + 1, np.int64)
-    dummy = np.empty(0, np.int64)
-    if lanes > 1:
-        _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts,
-                    members, False, start, dummy)
-    else:
-        _scan(0, n, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
-              False, start, dummy)
-    for i in range(n):
-        start[i + 1] += start[i]
+    scan(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members, False,
+         start, np.empty(0, np.int64))
+    np.cumsum(start, out=start)
     second = np.empty(start[n], np.int64)
-    if lanes > 1:
-        _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts,
-                    members, True, start, second)
-    else:
-        _scan(0, n, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
-              True, start, second)
-    first = np.empty(start[n], np.int64)
-    for i in range(n):
-        for p in range(start[i], start[i + 1]):
-            first[p] = i
+    scan(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members, True,
+         start, second)
+    first = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
     return start, first, second
 
 
