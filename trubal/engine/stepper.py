@@ -82,10 +82,12 @@ def run_steps(max_steps, dt,
     lub_st = np.empty(npairs, np.int64)
     lub_geo = np.empty((npairs, 9))
     contact_result = np.zeros(3)
+    # one block (one thread) runs the serial pass itself, with the same bits
+    serial = threaded is None or threaded[0].shape[0] == 2
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
-        if threaded is None or threaded[0].shape[0] == 2:
+        if serial:
             force[:, :] = 0.0     # (the block pass clears each block's spheres itself)
             moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
@@ -103,7 +105,7 @@ def run_steps(max_steps, dt,
             n_c = int(contact_result[0])
             n_s = int(contact_result[1])
             worst = contact_result[2]
-        elif threaded is None or threaded[0].shape[0] == 2:     # (one block: serial)
+        elif serial:
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
