@@ -324,12 +324,14 @@ def pair_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, st
 
 @nb.njit(cache=True, inline="always")
 def _contact_cost(method):
-    """Cost of a pair in the contact pass relative to one in phase 1 (measured at N = 300):
-    sets how much of phase 1 the lane that runs the contact pass takes on as well."""
+    """Cost of a pair in the contact pass relative to one in phase 1: sets how much of phase 1
+    the lane that runs the contact pass takes on as well.  Tuned on the 300-sphere lubricated
+    triaxial (database: 0.20, 0.30, 0.40, 0.45, 0.55, 0.70 gave 4.25, 4.11, 3.97-4.01, 4.03,
+    4.15-4.17, 4.57 s; the closed form is flat from 0.7 to 1.3)."""
     if method == M_CLOSED:
         return 1.0
     if method == M_DATABASE:
-        return 0.55
+        return 0.40
     return 0.0     # a Reynolds solve costs a thousand contact pairs
 
 
