@@ -377,24 +377,6 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
 
 
 @nb.njit(cache=True)
-def lubrication_pass(pos, vel, angvel, radius, mass, first, second, lengths, shear_step,
-                     strain_rate, dt, eta, method, grid, params, work, lub_share,
-                     force, stress_sum):
-    """Add the fluid forces of one step (phase 1 in parallel chunks, then phase 2).
-    ``lub_share``: scratch of one float per sphere.
-
-    Returns (active pairs, iteration-cap hits, out-of-table look-ups, implicit updates)."""
-    npairs = first.shape[0]
-    fz_all = np.empty(npairs)
-    st_all = np.empty(npairs, np.int64)
-    geo = np.empty((npairs, 9))
-    pair_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, strain_rate,
-                eta, method, grid, params, work, fz_all, st_all, geo)
-    return apply_pair_forces(radius, mass, first, second, dt, eta, method, params, work,
-                             lub_share, force, stress_sum, fz_all, st_all, geo)
-
-
-@nb.njit(cache=True)
 def apply_pair_forces(radius, mass, first, second, dt, eta, method, params, work, lub_share,
                       force, stress_sum, fz_all, st_all, geo):
     """Phase 2: the implicit update where the squeeze is stiff, then the forces on the

@@ -53,7 +53,7 @@ def run_steps(max_steps, dt,
               skin, pair_reach, overlap_limit, stress, stats, lubrication, hertz=None,
               walls=None, threaded=None):
     """``gravity``: None or the acceleration (3,); ``lubrication``: None or the tuple
-    (viscosity, method, grid, params, lanes, work) of lubrication_pass (lanes: the number of
+    (viscosity, method, grid, params, lanes, work) of lubrication_pass.py (lanes: the number of
     threads that share the contact pass and the fluid's phase 1); ``hertz``: None for the
     linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
