@@ -5,7 +5,9 @@ Scenes: the dense periodic assembly of the thesis (radii 10 and 15 in number rat
 kn = ks = 2e8, friction 0.3, compacted under servo to a mean stress of 1e5); 300 and 3,000
 spheres are compacted from a random gas, larger ones are periodic tilings of the 3,000-sphere
 cell (same solid fraction and contacts; tiling keeps neighbours close in memory, a best case for
-caches).  Compacted scenes are kept in bench/results/ so a second run skips compaction.
+caches), settled for 1000 cycles under the servo.  Scenes are kept in bench/results/ so a
+second run skips compaction and settling.  Each measurement runs at least 500 cycles, so that
+the list rebuilds fall in it at their steady rate.
 """
 from __future__ import annotations
 
@@ -63,8 +65,32 @@ def tiled(base, k):
     return sim
 
 
+SETTLE = 1000      # cycles a tiled scene runs before it is timed (and kept)
+
+
+def settled(base, k):
+    """tiled(base, k) after SETTLE cycles under the servo, kept in bench/results/.  A fresh
+    tiling starts every contact without its shear force; the first few hundred cycles then
+    relax it (more list rebuilds, slower steps), which is no steady state to time."""
+    from trubal.engine.simulation import Simulation
+    path = RESULTS / f"scene_3000x{k}.sav"
+    if path.exists():
+        try:
+            sim = Simulation.from_snapshot(str(path))[0]
+            sim.scene.contacts.valid = False
+            return sim
+        except Exception:
+            pass
+    sim = tiled(base, k)
+    sim.cycle(SETTLE, {"S0": -1e5})
+    sim.save(str(path))
+    return sim
+
+
 def _steps_for(n):
-    return max(100, int(2e6 / n))
+    # long enough to hold the list rebuilds at their steady rate (one every few hundred
+    # cycles in these scenes), so a rebuild more or less in the window moves little
+    return max(500, int(6e6 / n))
 
 
 def measure(sim, steps=None, targets=None):
@@ -89,7 +115,7 @@ def throughput(large=False):
     base3k = compacted(3000)
     scenes = [("300", compacted(300)), ("3000", base3k)]
     for k in ((2, 3) if not large else (2, 3, 4, 5)):
-        scenes.append((f"3000x{k}^3", tiled(base3k, k)))
+        scenes.append((f"3000x{k}^3", settled(base3k, k)))
     import numba
     from trubal.engine.simulation import THREADED_FROM
     rows = []

@@ -105,8 +105,42 @@ def test_neighbor_list_matches_brute_force(shear_step):
     for i in range(400):
         seg = second[start[i]:start[i + 1]]
         assert np.all(np.diff(seg) > 0)
-    # scanned in parallel ranges (large scenes): the very same list
-    for lanes in (2, 3, 7):
-        again = neighbors.build_neighbor_list(pos, rad, L, shear_step, layout, margin, lanes)
+    # scanned in parallel ranges (large scenes), with too little room made for the rows (a
+    # second scan) or plenty: the very same list
+    for lanes, expected in ((1, 0.5), (2, 8.0), (3, 0.1), (7, 8.0)):
+        again = neighbors.build_neighbor_list(pos, rad, L, shear_step, layout, margin, lanes,
+                                              expected)
         for a, b in zip((start, first, second), again):
             assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("boxes", [(1, 1, 1), (2, 1, 3), (3, 2, 1), (2, 3, 2), (4, 4, 4)])
+@pytest.mark.parametrize("shear_step", [0.0, 3.1, 11.7])
+def test_neighbor_list_with_few_boxes(boxes, shear_step):
+    # few boxes along a direction: the reach then spans the cell, rows of boxes come twice
+    # (once through a face), and each pair must still be listed once
+    rng = np.random.default_rng(11)
+    L = np.array([14.0, 12.0, 13.0])
+    n = 60
+    pos = rng.random((n, 3)) * L
+    rad = rng.uniform(1.0, 2.0, n)
+    margin = 0.5
+    layout = np.array(boxes, np.int64)
+    start, first, second = neighbors.build_neighbor_list(pos, rad, L, shear_step, layout, margin)
+    want = set()
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = pos[j] - pos[i]
+            if d[1] > L[1] / 2:
+                d[1] -= L[1]
+                d[0] -= shear_step
+            elif d[1] < -L[1] / 2:
+                d[1] += L[1]
+                d[0] += shear_step
+            d[0] -= L[0] * np.round(d[0] / L[0])
+            d[2] -= L[2] * np.round(d[2] / L[2])
+            if np.sqrt((d ** 2).sum()) < rad[i] + rad[j] + margin:
+                want.add((i, j))
+    got = list(zip(first.tolist(), second.tolist()))
+    assert len(got) == len(set(got))
+    assert set(got) == want

@@ -75,104 +75,124 @@ def _box_range(lo, hi, width, nbox, out):
 
 @nb.njit(cache=True)
 def _scan(lo, hi, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
-          fill_mode, start, second):
-    """One pass over spheres lo..hi: count neighbours (fill_mode False) or write them sorted.
-    Each sphere's row depends on nothing but the positions, so ranges can run in parallel."""
+          row_len, out, cap):
+    """One pass over spheres lo..hi: each sphere's neighbours j > i, sorted, written one row
+    after another into out[0:cap] and the row's length into row_len[i + 1].  Returns the
+    total; a total above ``cap`` means out was too short (the rows past it were only counted).
+    Each row depends on nothing but the positions, so ranges can run in parallel."""
     n = pos.shape[0]
     nbx, nby, nbz = layout[0], layout[1], layout[2]
     wx, wy, wz = lengths[0] / nbx, lengths[1] / nby, lengths[2] / nbz
     mark = np.full(n, -1, np.int64)
     xs = np.empty(max(nbx, 8), np.int64)
-    ys = np.empty(max(nby, 8), np.int64)
     zs = np.empty(max(nbz, 8), np.int64)
     buf = np.empty(n, np.int64)
     total = 0
     for i in range(lo, hi):
-        reach = radius[i] + rmax + margin
+        ri = radius[i]
+        reach = ri + rmax + margin
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         m = 0
-        ny = _box_range(yi - reach, yi + reach, wy, nby, ys)
         nz = _box_range(zi - reach, zi + reach, wz, nbz, zs)
-        # rows reached through the y faces see the x shift of the images
         a = int(np.floor((yi - reach) / wy))
         b = int(np.floor((yi + reach) / wy))
-        for shift_kind in range(3):
-            if shift_kind == 1 and a >= 0:
-                continue
-            if shift_kind == 2 and b < nby:
-                continue
-            if shift_kind == 0:
-                xc = xi
-            elif shift_kind == 1:
-                xc = xi + shear_step   # images below sit at x - step
-            else:
+        # each row of boxes is visited once, with the x shift of the image it is reached
+        # through (rows past a y face: the images below sit at x - step); only when the reach
+        # spans the whole cell in y can a row come twice, and only then are repeats marked
+        twice = b - a + 1 > nby
+        for k in range(a, b + 1):
+            if k < 0:
+                row = k % nby
+                xc = xi + shear_step
+            elif k >= nby:
+                row = k % nby
                 xc = xi - shear_step
+            else:
+                row = k
+                xc = xi
             nx = _box_range(xc - reach, xc + reach, wx, nbx, xs)
             for ix in range(nx):
-                for iy in range(ny):
-                    for iz in range(nz):
-                        box = (xs[ix] * nby + ys[iy]) * nbz + zs[iz]
-                        for q in range(counts[box], counts[box + 1]):
-                            j = members[q]
-                            if j <= i or mark[j] == i:
+                for iz in range(nz):
+                    box = (xs[ix] * nby + row) * nbz + zs[iz]
+                    # a box lists its spheres in increasing order: skip to those after i
+                    q = counts[box]
+                    e = counts[box + 1]
+                    while q < e and members[q] <= i:
+                        q += 1
+                    for q in range(q, e):
+                        j = members[q]
+                        if twice:
+                            if mark[j] == i:
                                 continue
                             mark[j] = i
-                            dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
-                            lim = radius[i] + radius[j] + margin
-                            if dx * dx + dy * dy + dz * dz < lim * lim:
-                                buf[m] = j
-                                m += 1
-        if fill_mode:
-            # insertion sort: lists are short
-            for p in range(1, m):
-                v = buf[p]
-                q = p - 1
-                while q >= 0 and buf[q] > v:
-                    buf[q + 1] = buf[q]
-                    q -= 1
-                buf[q + 1] = v
-            s = start[i]
+                        dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
+                        lim = ri + radius[j] + margin
+                        if dx * dx + dy * dy + dz * dz < lim * lim:
+                            buf[m] = j
+                            m += 1
+        # insertion sort: rows are short
+        for p in range(1, m):
+            v = buf[p]
+            q = p - 1
+            while q >= 0 and buf[q] > v:
+                buf[q + 1] = buf[q]
+                q -= 1
+            buf[q + 1] = v
+        if total + m <= cap:
             for p in range(m):
-                second[s + p] = buf[p]
-        else:
-            start[i + 1] = m
+                out[total + p] = buf[p]
+        row_len[i + 1] = m
         total += m
     return total
 
 
 @nb.njit(cache=True, parallel=True)
 def _scan_lanes(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
-                fill_mode, start, second):
-    """_scan over ``lanes`` equal ranges of spheres in parallel (the same rows for any
-    number of lanes)."""
+                row_len, out, cap, totals):
+    """_scan over ``lanes`` equal ranges of spheres in parallel, lane k writing into
+    out[k * cap:(k + 1) * cap] (the same rows for any number of lanes)."""
     n = pos.shape[0]
     per = (n + lanes - 1) // lanes
     for lane in nb.prange(lanes):
-        _scan(min(n, lane * per), min(n, (lane + 1) * per), pos, radius, rmax, lengths,
-              shear_step, layout, margin, counts, members, fill_mode, start, second)
+        totals[lane] = _scan(min(n, lane * per), min(n, (lane + 1) * per), pos, radius, rmax,
+                             lengths, shear_step, layout, margin, counts, members, row_len,
+                             out[lane * cap:(lane + 1) * cap], cap)
 
 
 @nb.njit(cache=True)
 def _scan_all(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
-              fill_mode, start, second):
-    _scan(0, pos.shape[0], pos, radius, rmax, lengths, shear_step, layout, margin, counts,
-          members, fill_mode, start, second)
+              row_len, out, cap, totals):
+    totals[0] = _scan(0, pos.shape[0], pos, radius, rmax, lengths, shear_step, layout, margin,
+                      counts, members, row_len, out, cap)
 
 
-def build_neighbor_list(pos, radius, lengths, shear_step, layout, margin, lanes=1):
+def build_neighbor_list(pos, radius, lengths, shear_step, layout, margin, lanes=1,
+                        expected=8.0):
     """The list (start, first, second).  ``lanes`` > 1 scans ranges of spheres in parallel
-    (large scenes; a separate kernel, so that small ones never compile it)."""
+    (large scenes; a separate kernel, so that small ones never compile it).  ``expected``:
+    pairs per sphere to make room for (e.g. the last list's); a lane that finds more than
+    that scans again with room for what it counted, giving the same list."""
     n = pos.shape[0]
+    lanes = max(1, min(lanes, n))
     counts, members = _sort_into_boxes(pos, lengths, layout)
     rmax = float(radius.max()) if n else 0.0
     scan = _scan_lanes if lanes > 1 else _scan_all
-    start = np.zeros(n + 1, np.int64)
-    scan(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members, False,
-         start, np.empty(0, np.int64))
-    np.cumsum(start, out=start)
-    second = np.empty(start[n], np.int64)
-    scan(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members, True,
-         start, second)
+    per = (n + lanes - 1) // lanes
+    cap = int(1.25 * expected * per) + 64
+    row_len = np.zeros(n + 1, np.int64)
+    totals = np.zeros(lanes, np.int64)
+    while True:
+        out = np.empty(lanes * cap, np.int64)
+        scan(lanes, pos, radius, rmax, lengths, shear_step, layout, margin, counts, members,
+             row_len, out, cap, totals)
+        if totals.max() <= cap:
+            break
+        cap = int(totals.max())
+    start = np.cumsum(row_len)
+    if lanes == 1:
+        second = out[:totals[0]].copy()
+    else:
+        second = np.concatenate([out[k * cap:k * cap + totals[k]] for k in range(lanes)])
     first = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
     return start, first, second
 

@@ -752,8 +752,11 @@ class Simulation:
             self.box_note = note
             self._layout = layout
         lanes = _thread_count() if s.count >= THREADED_FROM else 1
+        # room for about as many pairs as the last list had (a lane that finds more scans again)
+        expected = c.second.shape[0] / s.count if c.second.shape[0] and s.count else 8.0
         start, first, second = neighbors.build_neighbor_list(
-            s.position, s.radius, cell.lengths, cell.shear_step, layout, margin, lanes)
+            s.position, s.radius, cell.lengths, cell.shear_step, layout, margin, lanes,
+            expected)
         w = self.scene.walls
         if w.on:
             self._wall_members()
