@@ -42,8 +42,8 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
     """The contact of listed pair p for one step: updates its carried shear force, normal
     force and sliding flag, and returns (state, force on j (3), n x tangential force (3),
     branch vector (3), overlap / smaller radius) with state 0 apart, 1 sticking, 2 sliding."""
-    i = first[p]
-    j = second[p]
+    i = np.uint64(first[p])
+    j = np.uint64(second[p])
     dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
     ri = radius[i]
     rj = radius[j]
@@ -204,7 +204,9 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     # afterwards, so that the blocks of several threads give the serial pass's bits
     chunk = -1
     c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
-    for p in range(p_lo, p_hi):
+    # (p unsigned too: a range from a variable start would keep numba's negative-index test
+    # on every array read with p, 6% of the pass)
+    for p in range(np.uint64(p_lo), np.uint64(p_hi)):
         if first[p] != cur:
             if cur >= 0:
                 force[cur, 0] += fix
@@ -224,7 +226,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         j = np.uint64(second[p])
         if second[p] >= hi:
             # a pair reaching into another block, computed before this pass
-            q = cross_slot[p]
+            q = np.uint64(cross_slot[p])
             if cross[q, 6] == 0.0:
                 continue
             fx, fy, fz = cross[q, 0], cross[q, 1], cross[q, 2]
@@ -463,8 +465,8 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
     n_cross = cross_pairs.shape[0]
     per = (n_cross + blocks - 1) // blocks
     for b in nb.prange(blocks):
-        for q in range(b * per, min(n_cross, (b + 1) * per)):
-            p = cross_pairs[q]
+        for q in range(np.uint64(b * per), np.uint64(min(n_cross, (b + 1) * per))):
+            p = np.uint64(cross_pairs[q])
             state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
                 p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
                 normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
@@ -485,7 +487,7 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
         lo = bounds[b]
         hi = bounds[b + 1]
         own = start[lo]
-        for k in range(lo, hi):
+        for k in range(np.uint64(lo), np.uint64(hi)):
             # (the block clears its own spheres: the step loop leaves that to this pass)
             force[k, 0] = 0.0
             force[k, 1] = 0.0
@@ -494,11 +496,11 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
             moment[k, 1] = 0.0
             moment[k, 2] = 0.0
             rk = radius[k]
-            for t in range(incoming_start[k], incoming_start[k + 1]):
+            for t in range(np.uint64(incoming_start[k]), np.uint64(incoming_start[k + 1])):
                 p = incoming[t]
                 if p >= own:
                     break
-                q = cross_slot[p]
+                q = np.uint64(cross_slot[p])
                 if cross[q, 6] == 0.0:
                     continue
                 force[k, 0] += cross[q, 0]

@@ -197,7 +197,7 @@ def _closed_forces(lo, hi, pos, vel, radius, first, second, lengths, shear_step,
     hmax = params[P_HMAX]
     hmin = params[P_HMIN]
     cavitation = int(params[P_CAV]) != CAV_NONE
-    for p in range(lo, hi):
+    for p in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
         near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second, lengths,
                                                        shear_step, hmax, fz_out, st_out)
         if not near:
@@ -217,7 +217,7 @@ def _table_forces(lo, hi, pos, vel, angvel, radius, first, second, lengths, shea
     hmax = params[P_HMAX]
     hmin = params[P_HMIN]
     thesis = int(params[P_DB_SCALING]) == 1
-    for p in range(lo, hi):
+    for p in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
         near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second, lengths,
                                                        shear_step, hmax, fz_out, st_out)
         if not near:

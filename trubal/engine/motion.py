@@ -21,7 +21,7 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, mom
     c2 = 1.0 / (1.0 + 0.5 * alpha * dt)
     worst = 0.0
     kinetic = 0.0
-    for i in range(lo, hi):
+    for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
         am = dt / mass[i]
         ai = dt / inertia[i]
         for k in range(3):

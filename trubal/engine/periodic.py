@@ -39,7 +39,7 @@ def branch_vector(pos, i, j, lengths, shear_step):
 @nb.njit(cache=True)
 def _wrap_range(lo, hi, pos, lengths, shear_step):
     lx, ly, lz = lengths[0], lengths[1], lengths[2]
-    for i in range(lo, hi):
+    for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
         y = pos[i, 1]
         if y >= ly or y < 0.0:
             k = np.floor(y / ly)
