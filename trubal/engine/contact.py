@@ -149,32 +149,33 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
     return state, fx, fy, fz, cx, cy, cz, dx, dy, dz, overlap / min(ri, rj)
 
 
+# The stress needs only the symmetric part of sum F (x) d (the step loop takes
+# -(S + S^T) / 2V), so the pass keeps six sums, not nine: the diagonal and, off it, the sums of
+# both orders (fx dy + fy dx, ...), three registers fewer in the hottest loop.
+N_STRESS = 6
+
+
 @nb.njit(cache=True, inline="always")
-def _keep_stress(chunk_sums, c, c00, c01, c02, c10, c11, c12, c20, c21, c22):
-    chunk_sums[c, 0] = c00
-    chunk_sums[c, 1] = c01
-    chunk_sums[c, 2] = c02
-    chunk_sums[c, 3] = c10
-    chunk_sums[c, 4] = c11
-    chunk_sums[c, 5] = c12
-    chunk_sums[c, 6] = c20
-    chunk_sums[c, 7] = c21
-    chunk_sums[c, 8] = c22
+def _keep_stress(chunk_sums, c, s00, s11, s22, s01, s02, s12):
+    chunk_sums[c, 0] = s00
+    chunk_sums[c, 1] = s11
+    chunk_sums[c, 2] = s22
+    chunk_sums[c, 3] = s01
+    chunk_sums[c, 4] = s02
+    chunk_sums[c, 5] = s12
 
 
 @nb.njit(cache=True)
 def _reduce_stress(chunk_sums, stress_sum):
-    """Add the chunks' stress sums in chunk order (the same order for any split)."""
+    """Add the chunks' stress sums in chunk order (the same order for any split).  The
+    off-diagonal sums of both orders go above the diagonal, so -(S + S^T) / 2 is the stress."""
     for c in range(chunk_sums.shape[0]):
         stress_sum[0, 0] += chunk_sums[c, 0]
-        stress_sum[0, 1] += chunk_sums[c, 1]
-        stress_sum[0, 2] += chunk_sums[c, 2]
-        stress_sum[1, 0] += chunk_sums[c, 3]
-        stress_sum[1, 1] += chunk_sums[c, 4]
+        stress_sum[1, 1] += chunk_sums[c, 1]
+        stress_sum[2, 2] += chunk_sums[c, 2]
+        stress_sum[0, 1] += chunk_sums[c, 3]
+        stress_sum[0, 2] += chunk_sums[c, 4]
         stress_sum[1, 2] += chunk_sums[c, 5]
-        stress_sum[2, 0] += chunk_sums[c, 6]
-        stress_sum[2, 1] += chunk_sums[c, 7]
-        stress_sum[2, 2] += chunk_sums[c, 8]
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -203,7 +204,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     # the stress is summed per CHUNK of first spheres, and the chunks' sums in chunk order
     # afterwards, so that the blocks of several threads give the serial pass's bits
     chunk = -1
-    c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
+    s00 = s11 = s22 = s01 = s02 = s12 = 0.0
     # (p unsigned too: a range from a variable start would keep numba's negative-index test
     # on every array read with p, 6% of the pass)
     for p in range(np.uint64(p_lo), np.uint64(p_hi)):
@@ -219,9 +220,9 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
             cur = first[p]
             if cur // CHUNK != chunk:
                 if chunk >= 0:
-                    _keep_stress(chunk_sums, chunk, c00, c01, c02, c10, c11, c12, c20, c21, c22)
+                    _keep_stress(chunk_sums, chunk, s00, s11, s22, s01, s02, s12)
                 chunk = cur // CHUNK
-                c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
+                s00 = s11 = s22 = s01 = s02 = s12 = 0.0
         i = np.uint64(first[p])
         j = np.uint64(second[p])
         if second[p] >= hi:
@@ -360,15 +361,12 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         mix -= ri * cx
         miy -= ri * cy
         miz -= ri * cz
-        c00 += fx * dx
-        c01 += fx * dy
-        c02 += fx * dz
-        c10 += fy * dx
-        c11 += fy * dy
-        c12 += fy * dz
-        c20 += fz * dx
-        c21 += fz * dy
-        c22 += fz * dz
+        s00 += fx * dx
+        s11 += fy * dy
+        s22 += fz * dz
+        s01 += fx * dy + fy * dx
+        s02 += fx * dz + fz * dx
+        s12 += fy * dz + fz * dy
     if cur >= 0:
         force[cur, 0] += fix
         force[cur, 1] += fiy
@@ -377,7 +375,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         moment[cur, 1] += miy
         moment[cur, 2] += miz
     if chunk >= 0:
-        _keep_stress(chunk_sums, chunk, c00, c01, c02, c10, c11, c12, c20, c21, c22)
+        _keep_stress(chunk_sums, chunk, s00, s11, s22, s01, s02, s12)
     return n_contacts, n_sliding, worst
 
 
@@ -392,7 +390,7 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     n = pos.shape[0]
-    chunk_sums = np.zeros(((n + CHUNK - 1) // CHUNK, 9))
+    chunk_sums = np.zeros(((n + CHUNK - 1) // CHUNK, N_STRESS))
     result = _rows(0, first.shape[0], n, pos, vel, angvel, radius, surface_type, first, second,
                    shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
                    count_prev, count_next, lengths, shear_step, strain_rate, dt, force, moment,

@@ -5,20 +5,24 @@ velocity plus the field's velocity at the sphere, so a sphere at rest in the fie
 place relative to the cell.  With damping coefficient alpha (m a = F - alpha m v):
     v(n+1/2) = [v(n-1/2) (1 - alpha dt/2) + F dt / m] / (1 + alpha dt/2).
 Held (fixed) velocity components are not updated.  Gravity, when switched on, is added to the
-forces before this kernel by the gravity module.
+forces before this kernel by the gravity module.  Each moved centre is wrapped back into the
+cell (periodic.wrap_centre, with the cell's widths after this step) in the same pass.
 """
 import numba as nb
 import numpy as np
 
+from .periodic import wrap_centre
+
 
 @nb.njit(cache=True, error_model="numpy")
 def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, moment, fixity,
-                   has_fixity, alpha, dt, strain_rate, drift, planar):
+                   has_fixity, alpha, dt, strain_rate, drift, planar, lengths, shear_step):
     """advance() for spheres lo to hi - 1: (largest squared drift, twice their kinetic energy)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
     gdot = 2.0 * strain_rate[3]
     c1 = 1.0 - 0.5 * alpha * dt
     c2 = 1.0 / (1.0 + 0.5 * alpha * dt)
+    lx, ly, lz = lengths[0], lengths[1], lengths[2]
     worst = 0.0
     kinetic = 0.0
     for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
@@ -38,9 +42,9 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, mom
             angvel[i, 1] = 0.0
         ux, uy, uz = vel[i, 0] * dt, vel[i, 1] * dt, vel[i, 2] * dt
         x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
-        pos[i, 0] = x + ux + (ed11 * x + gdot * y) * dt
-        pos[i, 1] = y + uy + ed22 * y * dt
-        pos[i, 2] = z + uz + ed33 * z * dt
+        pos[i, 0], pos[i, 1], pos[i, 2] = wrap_centre(
+            x + ux + (ed11 * x + gdot * y) * dt, y + uy + ed22 * y * dt, z + uz + ed33 * z * dt,
+            lx, ly, lz, shear_step)
         rotation[i, 0] += angvel[i, 0] * dt
         rotation[i, 1] += angvel[i, 1] * dt
         rotation[i, 2] += angvel[i, 2] * dt
@@ -57,12 +61,14 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, mom
 
 @nb.njit(cache=True)
 def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-            alpha, dt, lengths, strain_rate, drift, planar):
-    """Update velocities and positions; return the largest squared drift since the list build
-    and the kinetic energy of the new (half-step) velocities relative to the strain field."""
+            alpha, dt, lengths, shear_step, strain_rate, drift, planar):
+    """Update velocities and positions, the centres wrapped into the cell of widths
+    ``lengths`` and shear step ``shear_step`` (the cell after this step); return the largest
+    squared drift since the list build and the kinetic energy of the new (half-step)
+    velocities relative to the strain field."""
     worst, kinetic = _advance_range(0, pos.shape[0], pos, vel, angvel, rotation, mass, inertia,
                                     force, moment, fixity, has_fixity, alpha, dt, strain_rate,
-                                    drift, planar)
+                                    drift, planar, lengths, shear_step)
     return worst, 0.5 * kinetic
 
 
@@ -71,7 +77,7 @@ CHUNK = 1024     # spheres per work item of the threaded update: fixed, whatever
 
 @nb.njit(cache=True, parallel=True)
 def advance_parallel(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity,
-                     has_fixity, alpha, dt, lengths, strain_rate, drift, planar):
+                     has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift, planar):
     """advance() over fixed chunks of spheres in parallel (large scenes): the same positions
     and velocities; the chunks' kinetic energies are summed in chunk order, so the result does
     not depend on the number of threads (only its rounding differs from the serial sum)."""
@@ -82,7 +88,7 @@ def advance_parallel(pos, vel, angvel, rotation, mass, inertia, force, moment, f
         part[c, 0], part[c, 1] = _advance_range(c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel,
                                                 angvel, rotation, mass, inertia, force, moment,
                                                 fixity, has_fixity, alpha, dt, strain_rate,
-                                                drift, planar)
+                                                drift, planar, lengths, shear_step)
     worst = 0.0
     kinetic = 0.0
     for c in range(n_chunks):

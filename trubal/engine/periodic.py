@@ -36,41 +36,35 @@ def branch_vector(pos, i, j, lengths, shear_step):
     return dx, dy, dz
 
 
+@nb.njit(cache=True, inline="always")
+def wrap_centre(x, y, z, lx, ly, lz, shear_step):
+    """A centre brought back into [0, L); crossing a y face also shifts x by the shear step."""
+    if y >= ly or y < 0.0:
+        k = np.floor(y / ly)
+        y = y - k * ly
+        x -= k * shear_step
+    if x >= lx or x < 0.0:
+        x = x - np.floor(x / lx) * lx
+        if x >= lx:  # rounding of a tiny negative x
+            x = 0.0
+    if z >= lz or z < 0.0:
+        z = z - np.floor(z / lz) * lz
+        if z >= lz:
+            z = 0.0
+    if y >= ly:
+        y = 0.0
+    return x, y, z
+
+
 @nb.njit(cache=True)
 def _wrap_range(lo, hi, pos, lengths, shear_step):
     lx, ly, lz = lengths[0], lengths[1], lengths[2]
     for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
-        y = pos[i, 1]
-        if y >= ly or y < 0.0:
-            k = np.floor(y / ly)
-            pos[i, 1] = y - k * ly
-            pos[i, 0] -= k * shear_step
-        x = pos[i, 0]
-        if x >= lx or x < 0.0:
-            pos[i, 0] = x - np.floor(x / lx) * lx
-            if pos[i, 0] >= lx:  # rounding of a tiny negative x
-                pos[i, 0] = 0.0
-        z = pos[i, 2]
-        if z >= lz or z < 0.0:
-            pos[i, 2] = z - np.floor(z / lz) * lz
-            if pos[i, 2] >= lz:
-                pos[i, 2] = 0.0
-        if pos[i, 1] >= ly:
-            pos[i, 1] = 0.0
+        pos[i, 0], pos[i, 1], pos[i, 2] = wrap_centre(pos[i, 0], pos[i, 1], pos[i, 2], lx, ly,
+                                                      lz, shear_step)
 
 
 @nb.njit(cache=True)
 def wrap_positions(pos, lengths, shear_step):
     """Bring every centre back into [0, L); crossing a y face also shifts x by the shear step."""
     _wrap_range(0, pos.shape[0], pos, lengths, shear_step)
-
-
-WRAP_CHUNK = 4096
-
-
-@nb.njit(cache=True, parallel=True)
-def wrap_positions_parallel(pos, lengths, shear_step):
-    """wrap_positions over fixed chunks of spheres in parallel (large scenes)."""
-    n = pos.shape[0]
-    for c in nb.prange((n + WRAP_CHUNK - 1) // WRAP_CHUNK):
-        _wrap_range(c * WRAP_CHUNK, min(n, (c + 1) * WRAP_CHUNK), pos, lengths, shear_step)

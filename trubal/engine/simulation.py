@@ -782,13 +782,13 @@ class Simulation:
             return None
         buf = getattr(self, "_threaded", None)
         if buf is None or buf[1] is not c.start or buf[0].shape[0] != blocks + 1:
-            from .contact import CHUNK, N_CROSS, block_bounds, cross_slots
+            from .contact import CHUNK, N_CROSS, N_STRESS, block_bounds, cross_slots
             bounds = block_bounds(c.start, c.first, c.second, blocks)
             incoming_start, incoming = neighbors.reverse_index(s.count, c.second)
             slot, pairs = cross_slots(bounds, c.start, c.first, c.second)
             buf = (bounds, c.start, incoming_start, incoming, slot, pairs,
                    np.zeros((pairs.shape[0], N_CROSS)),
-                   np.zeros(((s.count + CHUNK - 1) // CHUNK, 9)), np.zeros((blocks, 3)))
+                   np.zeros(((s.count + CHUNK - 1) // CHUNK, N_STRESS)), np.zeros((blocks, 3)))
             self._threaded = buf
         return buf
 

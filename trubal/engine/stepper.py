@@ -1,9 +1,11 @@
 """The compiled step loop: one call runs many steps, with the servo inside.
 
 Each step: contact forces (the contact-law kernel), body forces (only when switched on),
-lubrication forces (only when VIScosity is positive; lubrication_pass.py), the cell stress, the servo, motion, and the cell's own deformation.  The loop returns early when
-the neighbour list must be rebuilt or when the state stops making physical sense, so the Python
-driver only acts at those points and at the chunk boundaries it asks for.
+lubrication forces (only when VIScosity is positive; lubrication_pass.py), the cell stress,
+the servo, the cell's own deformation, and motion (each moved centre wrapped into the new cell
+in the same pass).  The loop returns early when the neighbour list must be rebuilt or when the
+state stops making physical sense, so the Python driver only acts at those points and at the
+chunk boundaries it asks for.
 
 Adding an effect: write its kernel in a module of its own and call it here behind its switch.
 An effect that is off is passed as None: numba then compiles a version of this loop without
@@ -18,7 +20,6 @@ from .contact import contact_pass, contact_pass_blocks
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .motion import advance, advance_parallel
-from .periodic import wrap_positions, wrap_positions_parallel
 from .servo import servo_update
 from .walls import wall_update
 
@@ -59,7 +60,7 @@ def run_steps(max_steps, dt,
     contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
     params) of walls.wall_update; ``threaded``: None for the serial passes, else the
     blocks and buffers (bounds, start, incoming_start, incoming, cross_slot, cross_pairs,
-    cross, chunk_sums, block_stats) of contact.contact_pass_blocks, and motion and wrapping over
+    cross, chunk_sums, block_stats) of contact.contact_pass_blocks, and motion over
     fixed chunks of spheres (the same bits as the serial passes for any number of blocks)."""
     stress_sum = np.zeros((3, 3))
     any_servo = False
@@ -163,21 +164,9 @@ def run_steps(max_steps, dt,
             w_member, w_pos, w_vel, w_xvel, w_stress, w_params = walls
             wall_update(force, vel, angvel, w_member, w_pos, w_vel, w_xvel, w_stress, w_params,
                         lengths[0] * lengths[2], dt)
-        if threaded is None:
-            max_drift2, stats[STAT_KINETIC] = advance(
-                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-                alpha, dt, lengths, strain_rate, drift, planar)
-        else:
-            max_drift2, stats[STAT_KINETIC] = advance_parallel(
-                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-                alpha, dt, lengths, strain_rate, drift, planar)
-        # a velocity gone non-finite shows in the kinetic energy even where no listed pair
-        # (and so no stress) would see it
-        if not np.isfinite(stats[STAT_KINETIC]):
-            steps += 1
-            status = STATUS_NONFINITE
-            break
-        # the cell deforms with the same rates the spheres just followed
+        # the cell deforms with the same rates the spheres follow in this step; its new
+        # widths and shear step come first, so that the motion pass wraps each moved centre
+        # into the new cell at once
         gdot = 2.0 * strain_rate[3]
         shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt
         lengths[0] *= 1.0 + strain_rate[0] * dt
@@ -190,9 +179,19 @@ def run_steps(max_steps, dt,
         shear_step -= lengths[0] * np.floor(shear_step / lengths[0])
         cell_scalars[CELL_SHEAR_STEP] = shear_step
         if threaded is None:
-            wrap_positions(pos, lengths, shear_step)
+            max_drift2, stats[STAT_KINETIC] = advance(
+                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
+                alpha, dt, lengths, shear_step, strain_rate, drift, planar)
         else:
-            wrap_positions_parallel(pos, lengths, shear_step)
+            max_drift2, stats[STAT_KINETIC] = advance_parallel(
+                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
+                alpha, dt, lengths, shear_step, strain_rate, drift, planar)
+        # a velocity gone non-finite shows in the kinetic energy even where no listed pair
+        # (and so no stress) would see it
+        if not np.isfinite(stats[STAT_KINETIC]):
+            steps += 1
+            status = STATUS_NONFINITE
+            break
         cell_scalars[CELL_TIME] += dt
         cell_scalars[CELL_STRAIN_SINCE_BUILD] += (abs(strain_rate[0]) + abs(strain_rate[1])
                                                   + abs(strain_rate[2]) + abs(gdot)) * dt
