@@ -72,7 +72,7 @@ def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, ha
     return worst, 0.5 * kinetic
 
 
-CHUNK = 1024     # spheres per work item of the threaded update: fixed, whatever the threads
+CHUNK = 256      # spheres per work item of the threaded update: fixed, whatever the threads
 
 
 @nb.njit(cache=True, parallel=True)

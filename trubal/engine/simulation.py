@@ -27,13 +27,16 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_L
 
 DEFAULT_SEED = 10001
 # From this many spheres on, the contact pass runs over blocks of spheres, one per thread
-# (contact.contact_pass_blocks), and motion and wrapping over fixed chunks: the same bits as the
-# serial passes for any number of threads (tests/test_threads.py).
-THREADED_FROM = 4000
+# (contact.contact_pass_blocks), and motion over fixed chunks: the same bits as the serial
+# passes for any number of threads (tests/test_threads.py).  Two threads pay from about 1,000
+# spheres (6.0 M particle-steps/s against 4.6 M on one); smaller scenes, the thesis's 300
+# among them, stay serial (a lubricated one then runs its fluid pass beside the contact pass).
+THREADED_FROM = 1000
 # From this many spheres on, the spheres are stored in space order, sorted again every
 # SORT_EVERY cycles of the run's own count (sort_spheres): neighbours then lie near each other
-# in memory.  Smaller scenes fit the caches and are never reordered (bench/spatial_order.py).
-SORT_FROM = 4000
+# in memory, and a thread's block is a slab of the cell, with few pairs reaching out of it.
+# The order does not depend on the thread count, so neither do the results.
+SORT_FROM = THREADED_FROM
 SORT_EVERY = 1000
 
 
