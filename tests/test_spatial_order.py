@@ -108,6 +108,26 @@ def test_cut_into_commands_or_restarted_the_run_gives_the_same_bits(packed, sort
             assert np.array_equal(a, b)
 
 
+def test_a_scene_never_sorted_sorts_at_once_whatever_its_cycle(packed, sorting):
+    # a fresh or old scene at an odd cycle does not wait for the next multiple of SORT_EVERY
+    # (its threads' blocks would not be slabs until then), and commands of any size agree
+    start = copy.deepcopy(packed)
+    start.scene.cycle = 13
+    whole = copy.deepcopy(start)
+    whole.cycle(EVERY + 2)
+    assert whole.scene.sorted_at == EVERY      # sorted at 13, then again on the multiple
+    first = copy.deepcopy(start)
+    first.cycle(1)
+    assert first.scene.sorted_at == 13
+    assert not np.array_equal(first.scene.spheres.numbers(), np.arange(60))
+    pieces = copy.deepcopy(start)
+    for n in [1, 1, EVERY - 15, 3, 12]:
+        pieces.cycle(n)
+    assert pieces.scene.cycle == whole.scene.cycle
+    for a, b in zip(snapshot(whole), snapshot(pieces)):
+        assert np.array_equal(a, b)
+
+
 def test_a_file_without_sphere_numbers_loads_in_storage_order(packed, tmp_path):
     from trubal.engine import snapshot as snap
     path = str(tmp_path / "x.sav")

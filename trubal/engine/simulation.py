@@ -726,10 +726,13 @@ class Simulation:
         self._lub_work = None
 
     def _sort_due(self):
-        """Whether the spheres are to be sorted before the next step (SORT_FROM, SORT_EVERY)."""
+        """Whether the spheres are to be sorted before the next step (SORT_FROM, SORT_EVERY):
+        on each multiple of SORT_EVERY cycles, and at once in a scene never sorted (a fresh
+        generation, an older snapshot), so that it does not run its first few hundred cycles
+        in generation order (its threads' blocks would then not be slabs)."""
         sc = self.scene
-        return (sc.spheres.count >= SORT_FROM and sc.cycle % SORT_EVERY == 0
-                and sc.sorted_at != sc.cycle)
+        return (sc.spheres.count >= SORT_FROM and sc.sorted_at != sc.cycle
+                and (sc.cycle % SORT_EVERY == 0 or sc.sorted_at < 0))
 
     def rebuild_contacts(self):
         s = self.scene.spheres
