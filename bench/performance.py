@@ -24,10 +24,11 @@ import numpy as np
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def compacted(n):
+def _kept(name, make):
+    """The scene bench/results/<name>.sav, made by make() and saved the first time."""
     from trubal.engine.simulation import Simulation
     RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"scene_{n}.sav"
+    path = RESULTS / f"{name}.sav"
     if path.exists():
         try:
             sim = Simulation.from_snapshot(str(path))[0]
@@ -36,10 +37,14 @@ def compacted(n):
             return sim
         except Exception:
             pass
-    from .__main__ import dense_scene
-    sim = dense_scene(n)
+    sim = make()
     sim.save(str(path))
     return sim
+
+
+def compacted(n):
+    from .__main__ import dense_scene
+    return _kept(f"scene_{n}", lambda: dense_scene(n))
 
 
 def tiled(base, k):
@@ -72,19 +77,11 @@ def settled(base, k):
     """tiled(base, k) after SETTLE cycles under the servo, kept in bench/results/.  A fresh
     tiling starts every contact without its shear force; the first few hundred cycles then
     relax it (more list rebuilds, slower steps), which is no steady state to time."""
-    from trubal.engine.simulation import Simulation
-    path = RESULTS / f"scene_3000x{k}.sav"
-    if path.exists():
-        try:
-            sim = Simulation.from_snapshot(str(path))[0]
-            sim.scene.contacts.valid = False
-            return sim
-        except Exception:
-            pass
-    sim = tiled(base, k)
-    sim.cycle(SETTLE, {"S0": -1e5})
-    sim.save(str(path))
-    return sim
+    def make():
+        sim = tiled(base, k)
+        sim.cycle(SETTLE, {"S0": -1e5})
+        return sim
+    return _kept(f"scene_3000x{k}", make)
 
 
 def _steps_for(n):
