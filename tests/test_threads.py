@@ -88,3 +88,22 @@ def test_any_number_of_blocks_gives_the_serial_bits(scene, blocks, monkeypatch):
     serial = run(serial_scene, 1, steps=12)
     for a, b in zip(state(split), state(serial)):
         assert np.array_equal(a, b)
+
+
+def test_hertz_law_with_dashpots_gives_the_serial_bits(scene, monkeypatch):
+    """The Hertz-Mindlin law (its properties looked up per contact, in both copies of the
+    per-pair body) and the stiffness-proportional dashpots: blocks and serial agree."""
+    hertz = copy.deepcopy(scene)
+    hertz.set_hertz(5e7, 0.25, 1)
+    hertz.set_damping(0.3, 1.0, 1, 0)         # stiffness-proportional only
+    threaded = run(hertz, 2, steps=12)
+    assert threaded._threaded[5].shape[0] > 0
+    monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+    serial = run(hertz, 1, steps=12)
+    assert serial._threaded is None
+    assert serial.scene.contacts.normal_force.max() > 0
+    for a, b in zip(state(threaded), state(serial)):
+        assert np.array_equal(a, b)
+    # the Hertz force differs from the linear springs'
+    linear = run(scene, 1, steps=12)
+    assert not np.allclose(linear.scene.contacts.normal_force, serial.scene.contacts.normal_force)

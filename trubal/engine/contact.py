@@ -69,7 +69,11 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
         ks = ks_table[ti, tj]
         fn = kn * overlap
     else:
-        kn, ks, fn = hertz_stiffness(hertz, i, j, ri, rj, overlap, kn_table[ti, tj],
+        h_size, h_gmod, h_poiss = hertz
+        t = h_size[i]
+        if h_gmod[t] <= 0.0:
+            t = h_size[j]
+        kn, ks, fn = hertz_stiffness(h_gmod[t], h_poiss[t], ri, rj, overlap, kn_table[ti, tj],
                                      ks_table[ti, tj])
     # velocity of j's contact point relative to i's, including the affine field
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
@@ -193,6 +197,10 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
     gdot = 2.0 * strain_rate[3]
+    if hertz is not None:
+        # unpacked once: unpacked per contact, numba counted references to the three arrays
+        # at every contact (33 ns a contact)
+        h_size, h_gmod, h_poiss = hertz
     n_contacts = 0
     n_sliding = 0
     worst = 0.0
@@ -267,8 +275,12 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
                 ks = ks_table[ti, tj]
                 fn = kn * overlap
             else:
-                kn, ks, fn = hertz_stiffness(hertz, i, j, ri, rj, overlap, kn_table[ti, tj],
-                                             ks_table[ti, tj])
+                # the properties of the first sphere's size type, else the second's
+                t = h_size[i]
+                if h_gmod[t] <= 0.0:
+                    t = h_size[j]
+                kn, ks, fn = hertz_stiffness(h_gmod[t], h_poiss[t], ri, rj, overlap,
+                                             kn_table[ti, tj], ks_table[ti, tj])
             # velocity of j's contact point relative to i's, including the affine field
             wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
             wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]

@@ -22,17 +22,13 @@ import numpy as np
 
 
 @nb.njit(cache=True, inline="always")
-def hertz_stiffness(hertz, i, j, ri, rj, overlap, kn_linear, ks_linear):
-    """(normal stiffness for the dashpot, shear stiffness, normal force) of pair (i, j) at
-    this overlap; pairs whose solids have no HERTZ values keep the linear springs."""
-    size_type, gmod, poiss = hertz
-    t = size_type[i]
-    if gmod[t] <= 0.0:
-        t = size_type[j]
-    g = gmod[t]
+def hertz_stiffness(g, nu, ri, rj, overlap, kn_linear, ks_linear):
+    """(normal stiffness for the dashpot, shear stiffness, normal force) of a pair at this
+    overlap, for the shear modulus g and Poisson's ratio nu its solids have (see the module
+    text for which); g <= 0 (no HERTZ values) keeps the linear springs.  Scalars only: numba
+    counts references to every array an inlined function takes, at every contact."""
     if g <= 0.0:
         return kn_linear, ks_linear, kn_linear * overlap
-    nu = poiss[t]
     rstar = ri * rj / (ri + rj)
     estar = g / (1.0 - nu)
     fn = 4.0 / 3.0 * estar * np.sqrt(rstar) * overlap * np.sqrt(overlap)
