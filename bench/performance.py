@@ -90,10 +90,10 @@ def _steps_for(n):
     return max(500, int(6e6 / n))
 
 
-def measure(sim, steps=None, targets=None):
-    """Wall seconds per particle-step of `steps` cycles after a warm-up."""
+def measure(sim, steps=None, targets=None, warm=50):
+    """Wall seconds per particle-step of `steps` cycles after `warm` cycles of warm-up."""
     targets = targets if targets is not None else {"S0": -1e5}
-    sim.cycle(50, targets)
+    sim.cycle(warm, targets)
     steps = steps or _steps_for(sim.scene.spheres.count)
     t0 = time.perf_counter()
     sim.cycle(steps, targets)
@@ -184,7 +184,9 @@ def effect_costs():
             except (AttributeError, TypeError) as e:
                 print(f"  {name:24s} not measured ({e})")
                 continue
-            per, _ = measure(sim, steps=300)
+            # (after 500 cycles: an effect that changes the forces, Hertz above all, first
+            # lets the packing settle to them, which is not the effect's cost per step)
+            per, _ = measure(sim, steps=300, warm=500)
             times[name] = min(times.get(name, per), per)
     finally:
         numba.set_num_threads(most)
