@@ -32,9 +32,10 @@ from .periodic import branch_vector
 # for non-finite values every step instead)
 # pair_contact is the per-pair body for the pairs that reach from one thread's block into
 # another's.  The serial pass (_rows) keeps its own copy of the same lines on purpose: built on
-# pair_contact (numba IR inlining) it ran 2.6x slower (655 against 250 ns per particle-step at
-# N = 24,000), and without inlining 3.4x.  Change the two together; tests/test_threads.py
-# checks that they give the same bits.
+# pair_contact (numba IR inlining) it ran 2.6-3x slower (554 against 182 ns per sphere at
+# N = 3,000: numba then counts references to the arrays it passes, at every pair), still 7%
+# slower with reference counting switched off (_nrt=False), and without inlining 3.4x.  Change
+# the two together; tests/test_threads.py checks that they give the same bits.
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
                  shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
