@@ -1,5 +1,6 @@
 """Cycle in many small commands or one large one gives the same numbers, and a run that goes
-unstable leaves the state exactly as it was at the start of the chunk (the per-Cycle set-up of
+unstable leaves the state exactly as it was at the start of the chunk, by a replay from a
+checkpoint up to REPLAY_STEPS steps back (the per-Cycle set-up of
 docs/performance.md keeps its checks and checkpoint in compiled helpers, reused buffers and
 cached parses; these tests hold it to the old results)."""
 import copy
@@ -144,3 +145,82 @@ def test_instability_restores_the_lubrication_fields_too():
     with pytest.raises(InstabilityError):
         sim.cycle(200, chunk=200)
     np.testing.assert_array_equal(sim._lub_work, work)
+
+
+def test_unstable_c1_after_many_goes_back_to_that_command_start(monkeypatch):
+    """`c 1` given again and again keeps one checkpoint for REPLAY_STEPS steps; the failing
+    step still goes back exactly to its own start, by a replay from the checkpoint across the
+    list rebuilds in between (here a checkpoint every 5 steps, a rebuild every step)."""
+    from trubal.engine import simulation
+    monkeypatch.setattr(simulation, "REPLAY_STEPS", 5)
+    sim = _collision()
+    copies = []
+    take = sim._checkpoint
+
+    def counted():
+        copies.append(sim.scene.cycle)
+        return take()
+    sim._checkpoint = counted
+    with pytest.raises(InstabilityError, match="overlap") as e:
+        for _ in range(200):
+            start = sim.scene.cycle
+            sim.cycle(1, resume=True)
+    kept = sim.scene.cycle
+    assert kept == start
+    assert f"kept as it was at cycle {kept}" in str(e.value)
+    assert kept - copies[-1] >= 1 and len(copies) < kept - 2, \
+        "the case should replay steps and copy fewer checkpoints than commands"
+    twin = _collision()
+    twin.cycle(kept - 2)
+    _same(_state(sim), _state(twin))
+
+
+def test_unstable_step_of_a_run_in_one_step_chunks_replays_to_its_start(monkeypatch):
+    from trubal.engine import simulation
+    monkeypatch.setattr(simulation, "REPLAY_STEPS", 4)
+    sim = _collision()
+    sim.set_lubrication(1e-9, "direct", grid=8)
+    twin = _collision()
+    twin.set_lubrication(1e-9, "direct", grid=8)
+    with pytest.raises(InstabilityError) as e:
+        sim.cycle(200, chunk=1)
+    kept = sim.scene.cycle
+    # (an overlap shows in the forces at the failing step's start, before anything moves)
+    assert f"at cycle {kept} " in str(e.value), "kept: the start of the failing step"
+    assert kept % 4 != 2, "the case should fail some steps after a checkpoint"
+    twin.cycle(kept - 2)
+    _same(_state(sim), _state(twin))
+    np.testing.assert_array_equal(sim._lub_work, twin._lub_work)
+    # and the run goes on from there as the twin does
+    for run in (sim, twin):
+        with pytest.raises(InstabilityError):
+            run.cycle(200, chunk=1)
+    _same(_state(sim), _state(twin))
+
+
+def test_session_continues_only_a_cycle_left_untouched(monkeypatch):
+    """The session tells the engine a Cycle continues the last one (skipping its checks)
+    only when no command that can change the problem came between."""
+    s = _session()
+    told = []
+    cycle = s.sim.cycle
+
+    def recorded(*args, **kw):
+        told.append(kw.get("resume"))
+        return cycle(*args, **kw)
+    monkeypatch.setattr(s.sim, "cycle", recorded)
+    for line in ("c 1", "c 1", "pr s", "c 1", "zero", "c 1", "no 4e8 1 1", "c 1",
+                 "c 1 s0=-5e4", "c 1 s0=-5e4"):
+        s.execute(line)
+    assert told == [False, True, True, False, False, True, True]
+
+
+def test_a_changed_stiffness_between_cycles_is_seen():
+    a = _session()
+    b = copy.deepcopy(a.sim)
+    for line in ("c 5", "no 4e8 1 1", "c 5"):
+        a.execute(line)
+    b.cycle(5)
+    b.set_normal_stiffness(4e8, 1, 1)
+    b.cycle(5)
+    _same(_state(a.sim), _state(b))

@@ -42,6 +42,8 @@ class StopSession(Exception):
 
 # commands that need no problem
 _FREE = frozenset({"HELP", "Stop", "Log", "New", "CALL"})
+# commands that leave the problem as it was (the next Cycle may continue the last one)
+_READS_ONLY = frozenset({"HELP", "Log", "PRint", "SAve"})
 _HANDLERS = {}     # command name -> name of its do_ method
 
 
@@ -73,6 +75,8 @@ class Session:
         self.progress = progress         # callable(done, total, sim) or None
         self.unsaved = False
         self.window = None
+        self._cycled = None      # the problem whose last scene-changing command was a Cycle
+        self._resume = False
 
     # ----- output -------------------------------------------------------------------------
     def say(self, text, printed=False):
@@ -107,6 +111,11 @@ class Session:
         if self.log_fh and self.log_all:
             self.log_fh.write(line.rstrip("\n") + "\n")
         self._check_order(cmd)
+        # a Cycle right after a Cycle (or after commands that only read) continues it: the
+        # engine then skips its checks and keeps its recovery point (Simulation.cycle)
+        if cmd.name not in _READS_ONLY:
+            self._resume = self._cycled is not None and self._cycled is self.sim
+            self._cycled = None
         spec = BY_NAME[cmd.name]
         if not spec.available:
             raise SessionError(f"{cmd.name} is recognised but not available in this version of "
@@ -297,7 +306,7 @@ class Session:
         note_before = sim.box_note
         try:
             rep = sim.cycle(n, targets, chunk_callback=after_chunk if busy else None,
-                            interrupt=self.interrupt, chunk=every)
+                            interrupt=self.interrupt, chunk=every, resume=self._resume)
         except InstabilityError:
             self.flush()
             raise
@@ -307,6 +316,7 @@ class Session:
             if sim.box_note and sim.box_note != note_before:
                 self.warn("note: " + sim.box_note)
         self.unsaved = True
+        self._cycled = sim
         for note in sim.notes:
             self.warn(note)
         if rep.interrupted:

@@ -38,6 +38,9 @@ THREADED_FROM = 1000
 # The order does not depend on the thread count, so neither do the results.
 SORT_FROM = THREADED_FROM
 SORT_EVERY = 1000
+# A checkpoint is copied at most this many steps apart; going back from an unstable chunk
+# runs the steps since the checkpoint again (at most this many).
+REPLAY_STEPS = 100
 
 
 def _thread_count():
@@ -61,7 +64,7 @@ class InstabilityError(EngineError):
     """The run stopped because the state stopped making physical sense."""
 
 
-@dataclass
+@dataclass(slots=True)
 class CycleReport:
     steps: int
     interrupted: bool = False
@@ -79,8 +82,32 @@ def _type(name, value):
     return int(value)
 
 
+class _Plan:
+    """What a run takes besides the state: checked once per Cycle, and kept for the next one
+    when nothing has touched the scene in between (cycle's ``resume``)."""
+    __slots__ = ("scene", "targets", "at", "dt", "rmax", "values", "active", "hertz_on", "held",
+                 "gravity", "lubrication", "hertz", "sorting", "scalars", "skin", "reach",
+                 "fixity", "walls", "has_fixity", "threaded", "alpha", "beta", "stats", "args")
+
+    def __init__(self):
+        self.at = None
+
+
+class _Recovery:
+    """A checkpoint of the state and the chunks run since: an unstable chunk goes back to the
+    checkpoint and runs those chunks again, so a checkpoint need not be copied before every
+    chunk (or every `c 1`), only every REPLAY_STEPS steps."""
+    __slots__ = ("checkpoint", "scene", "cycle", "at", "log")
+
+    def __init__(self, checkpoint, scene):
+        self.checkpoint, self.scene = checkpoint, scene
+        self.cycle = self.at = scene.cycle
+        self.log = []
+
+
 class _Watch:
     """Signs of a run going wrong that no single step shows, looked at between chunks."""
+    __slots__ = ("ke", "growing", "warned")
     GROWTH = 10.0      # kinetic energy growing this much per chunk ...
     CHUNKS = 3         # ... this many chunks in a row, beyond the elastic energy, is a blow-up
     SWINGS = 4         # servo rate slammed from +edmax to -edmax this often in a chunk: hunting
@@ -99,7 +126,10 @@ class _Watch:
         self.growing = 0
         self.warned = False
 
-    def look(self, sim, targets, swings, ke):
+    def look(self, sim, targets, stats):
+        """The chunk's ``stats`` from the step loop (its count of servo swings is cleared)."""
+        swings, ke = int(stats[STAT_SERVO_SWINGS]), stats[STAT_KINETIC]
+        stats[STAT_SERVO_SWINGS] = 0
         if self.ke is not None and ke > self.GROWTH * self.ke and ke > self._elastic(sim):
             self.growing += 1
         else:
@@ -827,7 +857,7 @@ class Simulation:
         walls = (w.position.copy(), w.velocity.copy(), w.stress.copy()) if w.on else None
         work = getattr(self, "_lub_work", None)
         lub = (work.copy(), self._lub_key) if sc.lubrication.on and work is not None else None
-        return (buf, flags, arrays, (c.start, c.first, c.second), c.strain_since_build,
+        return (buf, flags, arrays, (c.start, c.first, c.second, c.skin), c.strain_since_build,
                 cell.shear_step, sc.time, sc.cycle, walls, lub)
 
     def _restore(self, cp):
@@ -848,7 +878,8 @@ class Simulation:
         (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
          c.shear_force, c.normal_force, c.drift, lengths, rates, stress) = saved
         c.sliding = sliding
-        c.start, c.first, c.second = lists
+        c.start, c.first, c.second, c.skin = lists
+        c.valid = True
         sc.cell.lengths[:] = lengths
         sc.cell.strain_rate[:] = rates
         sc.stress[:] = stress
@@ -903,114 +934,164 @@ class Simulation:
                               f"(GRID, or edmax of GAIN under servo)")
         return dt, summary, packed[1]
 
-    def cycle(self, n, targets=None, chunk_callback=None, interrupt=None, chunk=None):
-        """Run n steps.  ``chunk_callback(sim)`` runs after every chunk: at each cycle count
-        that is a whole multiple of ``chunk``, and at the end; ``interrupt()`` is polled there
-        and a True stops the run at that step boundary."""
-        targets = targets or {}
-        if int(n) != n or n < 0:
-            raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
-        # The checks and the effect switches come from one compiled pass over the spheres
-        # (_check_cycle), not from a dozen numpy reductions, so that `c 1` given many times
-        # costs little more per step than one long Cycle (docs/performance.md, per-Cycle
-        # overhead).  Nothing is cached that an array changed in place could make stale.
+    def _plan_run(self, targets):
+        """Check the scene and gather what the step loop takes besides the state (_Plan)."""
         dt, summary, (values, active) = self._check_cycle(targets)
-        _n, _ok, _critical, rmin, rmax, held, hertz_on, gravity_on, _types, _rate = summary
+        _n, _ok, _critical, _rmin, rmax, held, hertz_on, gravity_on, _types, _rate = summary
         sc = self.scene
-        s, c, cell = sc.spheres, sc.contacts, sc.cell
+        s, c = sc.spheres, sc.contacts
         if not c.valid or c.drift.shape[0] != s.count:
             self.rebuild_contacts()
-        skin, reach = self._list_reach(rmax)
-        scalars = np.array([cell.shear_step, sc.time, c.strain_since_build])
-        stats = np.zeros(N_STATS)
+        plan = _Plan()
+        plan.scene, plan.targets = sc, dict(targets)
+        plan.dt, plan.rmax, plan.values, plan.active = dt, rmax, values, active
+        plan.hertz_on, plan.held = hertz_on, held
+        plan.gravity = sc.gravity if gravity_on else None
         lub = sc.lubrication
-        damping = sc.damping
-        alpha = damping.mass_coefficient
-        beta = damping.stiffness_coefficient
-        # effects that are off go in as None: the loop is compiled without them
-        gravity = sc.gravity if gravity_on else None
         if lub.viscosity > 0.0:
             lub_params, lub_work = self._lubrication_arrays()
             # (the thread count is read here: numba cannot cache a kernel that asks for it)
-            lubrication = (float(lub.viscosity), int(lub.method), int(lub.grid), lub_params,
-                           _thread_count(), lub_work)
+            plan.lubrication = (float(lub.viscosity), int(lub.method), int(lub.grid),
+                                lub_params, _thread_count(), lub_work)
         else:
-            lubrication = None
+            plan.lubrication = None
         mat = sc.materials
-        hertz = (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on else None
-        w = sc.walls
+        plan.hertz = (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on \
+            else None
+        plan.sorting = s.count >= SORT_FROM
+        plan.alpha = sc.damping.mass_coefficient
+        plan.beta = sc.damping.stiffness_coefficient
+        plan.scalars = np.zeros(3)
+        plan.stats = np.zeros(N_STATS)
+        plan.skin = plan.reach = 0.0
+        self._refresh_plan(plan, sorted_=True)
+        return plan
 
-        def held_and_walls():
-            # (what holds a sphere's index is made again after a sort)
+    def _refresh_plan(self, plan, sorted_=False):
+        """What follows the pair list (the list's reach, the threads' buffers, the fluid's
+        work array) and, after a sort, what holds a sphere's index."""
+        sc = self.scene
+        s, c = sc.spheres, sc.contacts
+        plan.skin, plan.reach = self._list_reach(plan.rmax)
+        if sorted_:
+            w = sc.walls
             if not w.on:
-                return s.fixity, None, held
-            self._wall_members()
-            fixed = wall_logic.held_components(s.fixity, w.member)
-            w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
-            return (fixed, (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params),
-                    bool(np.any(fixed)))
+                plan.fixity, plan.walls, plan.has_fixity = s.fixity, None, plan.held
+            else:
+                self._wall_members()
+                fixed = wall_logic.held_components(s.fixity, w.member)
+                w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
+                plan.fixity, plan.has_fixity = fixed, bool(np.any(fixed))
+                plan.walls = (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params)
+        # a block per thread: any number of blocks gives the same bits (and asking numba for
+        # its thread count costs microseconds: small scenes do not ask)
+        plan.threaded = None if s.count < THREADED_FROM else \
+            self._threaded_buffers(_thread_count())
+        if plan.lubrication is not None:   # the work array follows the list
+            plan.lubrication = plan.lubrication[:5] + (self._lubrication_arrays()[1],)
+        # run_steps' arguments after the step count: the arrays are the scene's own, which
+        # only a rebuild, a sort or a restore replaces (each refreshes the plan)
+        cell, mat, servo = sc.cell, sc.materials, sc.servo
+        plan.args = (
+            plan.dt, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius, s.mass,
+            s.inertia, s.surface_type, plan.fixity, s.force, s.moment,
+            c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
+            mat.normal_stiffness, mat.shear_stiffness, mat.friction, LAW_LINEAR,
+            cell.lengths, plan.scalars, cell.strain_rate,
+            plan.values, plan.active, servo.gain, servo.max_strain_rate, servo.mode,
+            plan.alpha, plan.beta, plan.gravity, plan.has_fixity, self.planar,
+            plan.skin, plan.reach, OVERLAP_LIMIT, sc.stress, plan.stats, plan.lubrication,
+            plan.hertz, plan.walls, plan.threaded)
 
-        def threaded_buffers():
-            # a block per thread: any number of blocks gives the same bits (and asking numba
-            # for its thread count costs microseconds: small scenes do not ask)
-            if s.count < THREADED_FROM:
-                return None
-            return self._threaded_buffers(_thread_count())
+    def _run_chunk(self, plan, count):
+        """Run ``count`` steps (fewer when the state goes wrong) with the list rebuilt where
+        the loop asks; returns (steps run, status)."""
+        sc = self.scene
+        cell, c = sc.cell, sc.contacts
+        scalars = plan.scalars
+        scalars[CELL_SHEAR_STEP] = cell.shear_step
+        scalars[CELL_TIME] = sc.time
+        scalars[CELL_STRAIN_SINCE_BUILD] = c.strain_since_build
+        done = 0
+        while True:
+            steps, status = run_steps(count - done, *plan.args)
+            done += steps
+            sc.cycle += steps
+            cell.shear_step, sc.time, c.strain_since_build = scalars.tolist()
+            if status == STATUS_DONE:
+                return done, status
+            if status != STATUS_REBUILD:
+                return done, status
+            self.rebuild_contacts()
+            c = sc.contacts
+            scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
+            self._refresh_plan(plan)    # the skin can follow the cell
+            if done == count:
+                return done, STATUS_DONE
 
-        fixity, walls, has_fixity = held_and_walls()
+    def _recover(self):
+        """Go back to the start of the chunk that just failed: to the last checkpoint, then
+        forward again through the chunks run since (the same bits: a run is deterministic)."""
+        rec, self._recovery, self._plan = self._recovery, None, None
+        self._restore(rec.checkpoint)
+        for plan, count in rec.log:
+            self._refresh_plan(plan, sorted_=True)
+            kept = plan.stats.copy()     # (the counts of the first pass stay as they were)
+            steps, status = self._run_chunk(plan, count)
+            plan.stats[:] = kept
+            if status != STATUS_DONE or steps != count:   # pragma: no cover (a bug, not a user's)
+                raise RuntimeError("replaying a run that went well went wrong")
+
+    def cycle(self, n, targets=None, chunk_callback=None, interrupt=None, chunk=None,
+              resume=False):
+        """Run n steps.  ``chunk_callback(sim)`` runs after every chunk: at each cycle count
+        that is a whole multiple of ``chunk``, and at the end; ``interrupt()`` is polled there
+        and a True stops the run at that step boundary.  ``resume=True`` promises that nothing
+        has touched the scene since the last cycle() returned: the checks and preparations of
+        that call, and its recovery point, are then used again (so that `c 1` given many times
+        costs about what one long Cycle does per step)."""
+        targets = targets or {}
+        if int(n) != n or n < 0:
+            raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
+        sc = self.scene
+        plan = getattr(self, "_plan", None) if resume else None
+        # (a target of 0 is checked afresh: 0.0 == -0.0 would keep the other's sign)
+        if plan is None or plan.scene is not sc or plan.at != sc.cycle \
+                or plan.targets != targets or 0.0 in targets.values():
+            self._plan = None
+            plan = self._plan_run(targets)
+        rec = getattr(self, "_recovery", None)
+        if not resume or rec is None or rec.scene is not sc or rec.at != sc.cycle:
+            rec = self._recovery = None
+        stats = plan.stats
+        stats.fill(0.0)
         done = 0
         chunk = chunk or n or 1
         first = sc.cycle
-        sorting = s.count >= SORT_FROM
-        threaded = threaded_buffers()
-        report = CycleReport(0, hertz=hertz_on)
+        report = CycleReport(0, False, plan.hertz_on)
         self.notes = []
         watch = _Watch()
         try:
             while done < n:
-                if sorting and self._sort_due():
+                if plan.sorting and self._sort_due():
                     self.sort_spheres()
-                    fixity, walls, has_fixity = held_and_walls()
-                    threaded = threaded_buffers()
-                    if lubrication is not None:
-                        lubrication = lubrication[:5] + (self._lubrication_arrays()[1],)
-                # chunk ends on whole multiples of chunk in the run's own cycle count, so a
-                # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle;
-                # and at each sort, so that a restore never reaches back across one
+                    self._refresh_plan(plan, sorted_=True)
+                    rec = self._recovery = None   # a restore never reaches back across a sort
+                # chunks end on whole multiples of chunk in the run's own cycle count, so a
+                # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
                 goal = min(n, done + chunk - (first + done) % chunk)
-                if sorting:
+                if plan.sorting:
                     goal = min(goal, done + SORT_EVERY - sc.cycle % SORT_EVERY)
-                checkpoint = self._checkpoint()
-                while done < goal:
-                    steps, status = run_steps(
-                        goal - done, dt, s.position, s.velocity, s.angular_velocity, s.rotation,
-                        s.radius, s.mass, s.inertia, s.surface_type, fixity, s.force, s.moment,
-                        c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
-                        mat.normal_stiffness, mat.shear_stiffness, mat.friction, LAW_LINEAR,
-                        cell.lengths, scalars, cell.strain_rate,
-                        values, active, sc.servo.gain, sc.servo.max_strain_rate, sc.servo.mode,
-                        alpha, beta, gravity, has_fixity, self.planar,
-                        skin, reach, OVERLAP_LIMIT, sc.stress, stats, lubrication, hertz, walls,
-                        threaded)
-                    done += steps
-                    sc.cycle += steps
-                    cell.shear_step, sc.time = scalars[CELL_SHEAR_STEP], scalars[CELL_TIME]
-                    c.strain_since_build = scalars[CELL_STRAIN_SINCE_BUILD]
-                    if status == STATUS_REBUILD:
-                        self.rebuild_contacts()
-                        skin, reach = self._list_reach(rmax)    # the skin can follow the cell
-                        scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
-                        if threaded is not None:   # the buffers follow the list
-                            threaded = threaded_buffers()
-                        if lubrication is not None:   # the work array follows the list
-                            lubrication = lubrication[:5] + (self._lubrication_arrays()[1],)
-                        continue
-                    if status == STATUS_DONE:
-                        continue
+                if rec is None or sc.cycle - rec.cycle >= REPLAY_STEPS:
+                    rec = self._recovery = _Recovery(self._checkpoint(), sc)
+                at_start = sc.cycle
+                steps, status = self._run_chunk(plan, goal - done)
+                done += steps
+                report.steps = done
+                if status != STATUS_DONE:
                     # unstable: go back to the last good state (the chunk's start)
                     at = sc.cycle
-                    self._restore(checkpoint)
-                    s, c = sc.spheres, sc.contacts
+                    self._recover()
                     kept = f"; the state is kept as it was at cycle {sc.cycle}"
                     if status == STATUS_NONFINITE:
                         raise InstabilityError(
@@ -1028,23 +1109,29 @@ class Simulation:
                     raise InstabilityError(
                         f"a cell width stopped being finite and positive at cycle {at}: the "
                         f"strain rates (GRID, or the servo's edmax) are far too large" + kept)
-                report.steps = done
-                why = watch.look(self, targets, int(stats[STAT_SERVO_SWINGS]),
-                                 float(stats[STAT_KINETIC]))
-                stats[STAT_SERVO_SWINGS] = 0
+                why = watch.look(self, targets, stats)
                 if why:
                     at = sc.cycle
-                    self._restore(checkpoint)
+                    self._recover()
                     raise InstabilityError(why.format(at=at) + f"; the state is kept as it "
                                            f"was at cycle {sc.cycle}")
+                rec.log.append((plan, sc.cycle - at_start))
+                rec.at = plan.at = sc.cycle
                 if chunk_callback is not None:
                     chunk_callback(self)
                 if interrupt is not None and done < n and interrupt():
                     report.interrupted = True
                     break
+            plan.at = sc.cycle
+            self._plan = plan
+        except BaseException:
+            # (an error between chunks leaves the state consistent, but nothing to resume)
+            if getattr(self, "_recovery", None) is not None and self._recovery.at != sc.cycle:
+                self._recovery = None
+            raise
         finally:
-            report.steps = done
-            if lub.on:
+            if plan.lubrication is not None:
+                lub = sc.lubrication
                 lub.cap_hits += int(stats[STAT_LUB_CAP])
                 lub.out_of_table += int(stats[STAT_LUB_OUT])
                 lub.implicit_pairs += int(stats[STAT_LUB_IMPLICIT])
