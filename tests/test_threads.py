@@ -107,3 +107,25 @@ def test_hertz_law_with_dashpots_gives_the_serial_bits(scene, monkeypatch):
     # the Hertz force differs from the linear springs'
     linear = run(scene, 1, steps=12)
     assert not np.allclose(linear.scene.contacts.normal_force, serial.scene.contacts.normal_force)
+
+
+def test_replay_from_the_checkpoint_gives_the_same_bits_in_blocks(scene, monkeypatch):
+    """The recovery of an unstable chunk goes back to the last checkpoint and runs the chunks
+    since again: in a threaded, sorted scene that replay ends on the very state it left."""
+    monkeypatch.setattr(simmod, "REPLAY_STEPS", 7)
+    sim = copy.deepcopy(scene)
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    try:
+        sim.cycle(3)
+        sim.cycle(10, chunk=1, resume=True)
+        assert sim._threaded is not None
+        rec = sim._recovery
+        assert 0 < sim.scene.cycle - rec.cycle < 7 and len(rec.log) >= 2
+        now = [a.copy() for a in state(sim)]
+        sim._recover()
+    finally:
+        numba.set_num_threads(old)
+    assert sim.scene.cycle == 13
+    for a, b in zip(now, state(sim)):
+        assert a.tobytes() == b.tobytes()
