@@ -244,15 +244,22 @@ def startup():
 
 def main(large=False):
     from .__main__ import _save
-    print("== throughput (one thread)")
+    print("== throughput (one and two threads)")
     rows, expo = throughput(large)
     _save("throughput.csv", rows)
     print("== cost of each effect alone (N = 3000)")
     _save("effects.csv", effect_costs())
     print("== per-Cycle overhead (N = 300)")
-    cycle_overhead()
+    times, ratio = cycle_overhead()
     print("== start-up")
-    startup()
+    start = startup()
+    _save("overhead.csv", [
+        {"figure": "c 1000 once, us per cycle", "value": round(times["c 1000 once"] * 1e6, 2)},
+        {"figure": "c 1 x 1000, us per cycle", "value": round(times["c 1 x 1000"] * 1e6, 2)},
+        {"figure": "per-Cycle ratio (goal <= 1.2)", "value": round(ratio, 3)},
+        {"figure": "exponent of time per step in N (goal <= 1.05)", "value": round(expo, 3)},
+        {"figure": "cold start to first cycle done, s", "value": round(start["cold"], 2)},
+        {"figure": "warm start to first cycle done, s", "value": round(start["warm"], 2)}])
 
 
 if __name__ == "__main__":
