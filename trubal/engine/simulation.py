@@ -964,16 +964,17 @@ class Simulation:
         plan.scalars = np.zeros(3)
         plan.stats = np.zeros(N_STATS)
         plan.skin = plan.reach = 0.0
-        self._refresh_plan(plan, sorted_=True)
+        self._refresh_plan(plan, full=True)
         return plan
 
-    def _refresh_plan(self, plan, sorted_=False):
+    def _refresh_plan(self, plan, full=False):
         """What follows the pair list (the list's reach, the threads' buffers, the fluid's
-        work array) and, after a sort, what holds a sphere's index."""
+        work array, run_steps' arguments); ``full`` also what holds a sphere's index (the
+        fixities with the walls'), made again after a sort or a restore."""
         sc = self.scene
         s, c = sc.spheres, sc.contacts
         plan.skin, plan.reach = self._list_reach(plan.rmax)
-        if sorted_:
+        if full:
             w = sc.walls
             if not w.on:
                 plan.fixity, plan.walls, plan.has_fixity = s.fixity, None, plan.held
@@ -1035,7 +1036,7 @@ class Simulation:
         rec, self._recovery, self._plan = self._recovery, None, None
         self._restore(rec.checkpoint)
         for plan, count in rec.log:
-            self._refresh_plan(plan, sorted_=True)
+            self._refresh_plan(plan, full=True)
             kept = plan.stats.copy()     # (the counts of the first pass stay as they were)
             steps, status = self._run_chunk(plan, count)
             plan.stats[:] = kept
@@ -1075,7 +1076,7 @@ class Simulation:
             while done < n:
                 if plan.sorting and self._sort_due():
                     self.sort_spheres()
-                    self._refresh_plan(plan, sorted_=True)
+                    self._refresh_plan(plan, full=True)
                     rec = self._recovery = None   # a restore never reaches back across a sort
                 # chunks end on whole multiples of chunk in the run's own cycle count, so a
                 # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
