@@ -129,3 +129,25 @@ def test_replay_from_the_checkpoint_gives_the_same_bits_in_blocks(scene, monkeyp
     assert sim.scene.cycle == 13
     for a, b in zip(now, state(sim)):
         assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("blocks", [2, 3, 4])
+def test_blocks_are_cut_on_stress_chunks_with_even_work(scene, blocks):
+    """block_bounds: whole stress chunks, and each block's work in the block pass (its own
+    pairs, plus W_JOIN / W_INCOMING of each pair between blocks it joins / adds) within the
+    largest chunk's work of the others."""
+    from trubal.engine.contact import CHUNK, W_INCOMING, W_JOIN, _cross, block_bounds
+    sim = copy.deepcopy(scene)
+    sim.rebuild_contacts()
+    c = sim.scene.contacts
+    n = sim.scene.spheres.count
+    bounds = block_bounds(c.start, c.first, c.second, blocks)
+    assert bounds[0] == 0 and bounds[-1] == n and np.all(np.diff(bounds) > 0)
+    assert np.all(bounds[:-1] % CHUNK == 0)
+    cross = _cross(bounds, c.first, c.second)
+    block_of = np.searchsorted(bounds, np.arange(n), side="right") - 1
+    work = (np.bincount(block_of[c.first[~cross]], minlength=blocks)
+            + W_JOIN * np.bincount(block_of[c.first[cross]], minlength=blocks)
+            + W_INCOMING * np.bincount(block_of[c.second[cross]], minlength=blocks))
+    per_chunk = np.bincount(c.first // CHUNK).max()
+    assert work.max() - work.min() <= per_chunk, (bounds, work)

@@ -418,7 +418,12 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
 # first, into a buffer; then each block adds those to its own spheres (in list order, which
 # puts them before anything of its own block) and runs the serial pass over its rows.  Every
 # sum then runs in the serial pass's order, so any number of blocks gives the serial bits.
-CHUNK = 256      # spheres per stress sum: fixed, so the grouping never depends on threads
+# 64 spheres: fine enough to cut the blocks evenly (at 3,000 spheres on two threads a 256-sphere
+# grain left one block 10% more work than the other)
+CHUNK = 64       # spheres per stress sum: fixed, so the grouping never depends on threads
+# work of a pair between blocks in the pass of its first sphere's block (read from the buffer
+# and joined) and in its second sphere's (added), in units of a pair computed in the pass
+W_JOIN, W_INCOMING = 0.4, 0.1
 N_CROSS = 11     # per pair reaching into a later block: force (3), turn (3), state, d (3), r
 
 
@@ -430,18 +435,21 @@ def _cross(bounds, first, second):
 
 def block_bounds(start, first, second, blocks):
     """Sphere ranges of ``blocks`` blocks, on multiples of CHUNK, with about the same work in
-    each: a block's own pairs to compute (the pairs reaching into a later block are shared out
-    evenly apart from the blocks, see contact_pass_blocks)."""
+    each: a block's own pairs to compute, and W_JOIN and W_INCOMING of each pair between blocks
+    it joins or adds (those pairs are computed apart, shared out evenly: contact_pass_blocks)."""
     n = start.shape[0] - 1
     edges = np.array([min(n, int(round(k * n / blocks / CHUNK)) * CHUNK)
                       for k in range(blocks)] + [n], np.int64)
     bounds = np.maximum.accumulate(edges)
     if blocks == 1 or n == 0 or first.shape[0] == 0:
         return bounds
-    # once more with the work each chunk of spheres has left after the pairs between blocks
-    own = ~_cross(bounds, first, second)
-    chunk_of = first // CHUNK
-    work = np.bincount(chunk_of[own], minlength=(n + CHUNK - 1) // CHUNK).astype(float)
+    # once more with the work each chunk of spheres has in the block pass: its own pairs, and
+    # the pairs between blocks it joins (first sphere) or adds (second sphere)
+    cross = _cross(bounds, first, second)
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    work = (np.bincount(first[~cross] // CHUNK, minlength=n_chunks)
+            + W_JOIN * np.bincount(first[cross] // CHUNK, minlength=n_chunks)
+            + W_INCOMING * np.bincount(second[cross] // CHUNK, minlength=n_chunks))
     done = np.concatenate([[0.0], np.cumsum(work)])
     cuts = np.searchsorted(done, np.arange(1, blocks) * done[-1] / blocks)
     edges = np.concatenate([[0], np.minimum(cuts * CHUNK, n), [n]]).astype(np.int64)
