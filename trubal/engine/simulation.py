@@ -1019,9 +1019,7 @@ class Simulation:
             done += steps
             sc.cycle += steps
             cell.shear_step, sc.time, c.strain_since_build = scalars.tolist()
-            if status == STATUS_DONE:
-                return done, status
-            if status != STATUS_REBUILD:
+            if status != STATUS_REBUILD:     # done, or gone wrong
                 return done, status
             self.rebuild_contacts()
             c = sc.contacts
