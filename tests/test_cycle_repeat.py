@@ -224,3 +224,13 @@ def test_a_changed_stiffness_between_cycles_is_seen():
     b.set_normal_stiffness(4e8, 1, 1)
     b.cycle(5)
     _same(_state(a.sim), _state(b))
+
+
+def test_a_continued_cycle_keeps_its_plan_only_for_the_same_targets():
+    s = _session()
+    s.execute("c 1 s0=-5e4")
+    plan = s.sim._plan
+    s.execute("c 1 s0=-5e4")
+    assert s.sim._plan is plan
+    s.execute("c 1 s0=-6e4")
+    assert s.sim._plan is not plan

@@ -70,3 +70,20 @@ def test_bad_argument_message_has_column_word_and_expectation():
         parse_line("c 10.5")           # not a whole number
     with pytest.raises(InputError):
         parse_line("fric nan 1 1")
+
+
+def test_a_repeated_line_is_parsed_once_and_cannot_be_changed():
+    """parse_line hands every repeat of a line the same Command, read-only, so that a caller
+    changing it would fail at once instead of changing what the next caller gets."""
+    a = parse_line("c 17 s0=-1e5")
+    b = parse_line("c 17 s0=-1e5")
+    assert a is b
+    with pytest.raises(TypeError):
+        a.args["n"] = 3
+    with pytest.raises(TypeError):
+        a.keywords["S0"] = 0.0
+    with pytest.raises(AttributeError):
+        a.flags.add("Log")
+    assert a.args["n"] == 17 and a.keywords["S0"] == -1e5 and not a.flags
+    p = parse_line("pr c all b")
+    assert p.items == (("Contacts", frozenset({"All"})), ("Balls", frozenset()))

@@ -282,30 +282,30 @@ class Session:
                 "or the walls: WALL Pos, WALL Nstress, WALL Xvel; see 'help Cycle'")
         sim = self.sim
         n = c.args["n"]
-        targets = dict(c.keywords)
+        targets = c.keywords      # (read-only: parse_line shares it)
         if targets and (sim.scene.servo.gain == 0.0 or sim.scene.servo.max_strain_rate == 0.0):
             self.warn("warning: the servo gain or its strain-rate limit edmax is zero, so the "
                       "servo does nothing; give GAIN g edmax first")
         every = max(1, self.options.history_every)
-        total = n
-        start_cycle = sim.scene.cycle
-
-        def after_chunk(s):
-            if self.history and s.scene.cycle % every == 0:
-                self.history.record(s.measure(), "cycle")
-            if self.progress:
-                self.progress(s.scene.cycle - start_cycle, total, s)
-            self._vtk_chunk(s)
-
         # nothing to do between chunks without a history, progress display or VTK series
         busy = (self.history or self.progress or self.options.vtk_every > 0
                 or getattr(self, "vtk_series", None) is not None)
+        after_chunk = None
+        if busy:
+            start_cycle = sim.scene.cycle
+
+            def after_chunk(s):
+                if self.history and s.scene.cycle % every == 0:
+                    self.history.record(s.measure(), "cycle")
+                if self.progress:
+                    self.progress(s.scene.cycle - start_cycle, n, s)
+                self._vtk_chunk(s)
         progress = self.progress is not None
         if progress:
             self._progress_hook("start", n, targets, sim)
         note_before = sim.box_note
         try:
-            rep = sim.cycle(n, targets, chunk_callback=after_chunk if busy else None,
+            rep = sim.cycle(n, targets, chunk_callback=after_chunk,
                             interrupt=self.interrupt, chunk=every, resume=self._resume)
         except InstabilityError:
             self.flush()

@@ -6,6 +6,8 @@ implemented, which the session answers with a clear message.
 """
 from __future__ import annotations
 
+from types import MappingProxyType
+
 from .syntax import Command, InputError, Param, Spec, parse_tokens, resolve, tokenize
 
 R, I, T = "real", "int", "text"
@@ -97,22 +99,23 @@ _PARSED_MAX = 4096
 
 def parse_line(line: str) -> Command | None:
     """Parse one line; None for a blank or comment line.  A line met before is not parsed
-    again (a deck or loop giving `c 1` a thousand times): the caller gets a copy of the first
-    result with its own dicts, sets and lists, so that what it changes there reaches no later
-    caller (the Tokens are shared; nothing changes them)."""
+    again (a deck or loop giving `c 1` a thousand times): every caller gets the same Command,
+    read-only (its args and keywords are mapping proxies, its flags frozensets, its items and
+    tokens tuples), so that no caller can change what a later one gets, and none pays for a
+    copy (3 us of a `c 1`, in the cache a step has just filled)."""
     try:
-        cmd = _PARSED[line]
+        return _PARSED[line]
     except KeyError:
-        cmd = _parse_line(line)
-        if len(_PARSED) < _PARSED_MAX:
-            _PARSED[line] = cmd
-        else:
-            return cmd
-    if cmd is None:
-        return None
-    return Command(cmd.name, dict(cmd.args), dict(cmd.keywords), set(cmd.flags),
-                   [(item, set(flags)) for item, flags in cmd.items], list(cmd.tokens),
-                   cmd.line)
+        pass
+    cmd = _parse_line(line)
+    if cmd is not None:
+        cmd = Command(cmd.name, MappingProxyType(cmd.args), MappingProxyType(cmd.keywords),
+                      frozenset(cmd.flags),
+                      tuple((item, frozenset(flags)) for item, flags in cmd.items),
+                      tuple(cmd.tokens), cmd.line)
+    if len(_PARSED) < _PARSED_MAX:
+        _PARSED[line] = cmd
+    return cmd
 
 
 def _parse_line(line: str) -> Command | None:

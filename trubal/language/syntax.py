@@ -173,6 +173,8 @@ class Spec:
 
 @dataclass
 class Command:
+    """One parsed line.  Built with plain dicts, sets and lists; parse_line hands out a
+    read-only copy (mapping proxies, frozensets, tuples) that every repeat of the line shares."""
     name: str
     args: dict
     keywords: dict
