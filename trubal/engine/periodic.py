@@ -57,14 +57,10 @@ def wrap_centre(x, y, z, lx, ly, lz, shear_step):
 
 
 @nb.njit(cache=True)
-def _wrap_range(lo, hi, pos, lengths, shear_step):
+def wrap_positions(pos, lengths, shear_step):
+    """Bring every centre back into [0, L); crossing a y face also shifts x by the shear step.
+    (The step loop wraps each centre as it moves it, in motion.py.)"""
     lx, ly, lz = lengths[0], lengths[1], lengths[2]
-    for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
+    for i in range(pos.shape[0]):
         pos[i, 0], pos[i, 1], pos[i, 2] = wrap_centre(pos[i, 0], pos[i, 1], pos[i, 2], lx, ly,
                                                       lz, shear_step)
-
-
-@nb.njit(cache=True)
-def wrap_positions(pos, lengths, shear_step):
-    """Bring every centre back into [0, L); crossing a y face also shifts x by the shear step."""
-    _wrap_range(0, pos.shape[0], pos, lengths, shear_step)
