@@ -4,6 +4,7 @@ checkpoint up to REPLAY_STEPS steps back (the per-Cycle set-up of
 docs/performance.md keeps its checks and checkpoint in compiled helpers, reused buffers and
 cached parses; these tests hold it to the old results)."""
 import copy
+import inspect
 import io
 
 import numpy as np
@@ -206,7 +207,7 @@ def test_session_continues_only_a_cycle_left_untouched(monkeypatch):
     cycle = s.sim.cycle
 
     def recorded(*args, **kw):
-        told.append(kw.get("resume"))
+        told.append(inspect.signature(cycle).bind(*args, **kw).arguments.get("resume", False))
         return cycle(*args, **kw)
     monkeypatch.setattr(s.sim, "cycle", recorded)
     for line in ("c 1", "c 1", "pr s", "c 1", "zero", "c 1", "no 4e8 1 1", "c 1",
@@ -234,3 +235,37 @@ def test_a_continued_cycle_keeps_its_plan_only_for_the_same_targets():
     assert s.sim._plan is plan
     s.execute("c 1 s0=-6e4")
     assert s.sim._plan is not plan
+
+
+def test_the_plan_calls_the_overload_numbas_dispatcher_would(monkeypatch):
+    """A plan types run_steps' arguments once and calls that compiled function directly: it
+    must be the very overload the dispatcher picks for them (also after the arguments change
+    kind: lubrication switched on), and give the dispatcher's bits."""
+    from trubal.engine import simulation as engine
+    from trubal.engine.stepper import run_steps
+
+    def dispatchers_own(plan):
+        sig = tuple(run_steps.typeof_pyval(a) for a in (0,) + plan.args)
+        return run_steps.overloads[sig].entry_point
+
+    s = _session()
+    twin = copy.deepcopy(s.sim)
+    s.execute("c 3 s0=-5e4")
+    plan = s.sim._plan
+    assert plan.entry is not run_steps and plan.entry is dispatchers_own(plan)
+    for _ in range(20):
+        s.execute("c 1 s0=-5e4")
+    s.execute("visc 1e-3 method closed")
+    s.execute("c 2 s0=-5e4")
+    lubricated = s.sim._plan
+    assert lubricated.lubrication is not None
+    assert lubricated.entry is dispatchers_own(lubricated) and lubricated.entry is not plan.entry
+    # the same run, every call through the dispatcher
+    monkeypatch.setattr(engine, "_step_entry", lambda args, called: run_steps)
+    twin.cycle(3, {"S0": -5e4})
+    for _ in range(20):
+        twin.cycle(1, {"S0": -5e4}, resume=True)
+    twin.set_lubrication(1e-3, "closed")
+    twin.cycle(2, {"S0": -5e4})
+    assert twin._plan.entry is run_steps
+    _same(_state(s.sim), _state(twin))

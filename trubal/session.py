@@ -44,11 +44,16 @@ class StopSession(Exception):
 _FREE = frozenset({"HELP", "Stop", "Log", "New", "CALL"})
 # commands that leave the problem as it was (the next Cycle may continue the last one)
 _READS_ONLY = frozenset({"HELP", "Log", "PRint", "SAve"})
-_HANDLERS = {}     # command name -> name of its do_ method
+# commands whose place in a run is checked even when a problem exists
+_ORDERED = frozenset({"Start", "Restart"})
+# commands that do not count as the run's commands (Restart must come first)
+_UNCOUNTED = frozenset({"HELP", "Log"})
+_HANDLERS = {}     # command name -> name of its do_ method ("" for one not available yet)
 
 
 def _handler_name(name):
-    method = _HANDLERS[name] = "do_" + name.replace("-", "_").lower()
+    method = _HANDLERS[name] = ("do_" + name.replace("-", "_").lower()
+                                if BY_NAME[name].available else "")
     return method
 
 
@@ -77,6 +82,7 @@ class Session:
         self.window = None
         self._cycled = None      # the problem whose last scene-changing command was a Cycle
         self._resume = False
+        self.vtk_series = None
 
     # ----- output -------------------------------------------------------------------------
     def say(self, text, printed=False):
@@ -110,19 +116,20 @@ class Session:
             return None
         if self.log_fh and self.log_all:
             self.log_fh.write(line.rstrip("\n") + "\n")
-        self._check_order(cmd)
+        name = cmd.name
+        if self.sim is None or name in _ORDERED:
+            self._check_order(cmd)
         # a Cycle right after a Cycle (or after commands that only read) continues it: the
         # engine then skips its checks and keeps its recovery point (Simulation.cycle)
-        if cmd.name not in _READS_ONLY:
-            self._resume = self._cycled is not None and self._cycled is self.sim
+        if name not in _READS_ONLY:
+            self._resume = self._cycled is self.sim and self._cycled is not None
             self._cycled = None
-        spec = BY_NAME[cmd.name]
-        if not spec.available:
-            raise SessionError(f"{cmd.name} is recognised but not available in this version of "
-                               f"trubal yet", "see 'help " + cmd.name + "'")
-        handler = getattr(self, _HANDLERS.get(cmd.name) or _handler_name(cmd.name))
-        result = handler(cmd)
-        if cmd.name not in ("HELP", "Log"):
+        handler = _HANDLERS.get(name) or _handler_name(name)
+        if not handler:
+            raise SessionError(f"{name} is recognised but not available in this version of "
+                               f"trubal yet", "see 'help " + name + "'")
+        result = getattr(self, handler)(cmd)
+        if name not in _UNCOUNTED:
             self.commands_done += 1
         return result
 
@@ -283,42 +290,43 @@ class Session:
         sim = self.sim
         n = c.args["n"]
         targets = c.keywords      # (read-only: parse_line shares it)
-        if targets and (sim.scene.servo.gain == 0.0 or sim.scene.servo.max_strain_rate == 0.0):
-            self.warn("warning: the servo gain or its strain-rate limit edmax is zero, so the "
-                      "servo does nothing; give GAIN g edmax first")
-        every = max(1, self.options.history_every)
+        if targets:
+            servo = sim.scene.servo
+            if servo.gain == 0.0 or servo.max_strain_rate == 0.0:
+                self.warn("warning: the servo gain or its strain-rate limit edmax is zero, so "
+                          "the servo does nothing; give GAIN g edmax first")
+        options = self.options
+        every = max(1, options.history_every)
+        progress = self.progress
         # nothing to do between chunks without a history, progress display or VTK series
-        busy = (self.history or self.progress or self.options.vtk_every > 0
-                or getattr(self, "vtk_series", None) is not None)
         after_chunk = None
-        if busy:
+        if self.history or progress or options.vtk_every > 0 or self.vtk_series is not None:
             start_cycle = sim.scene.cycle
 
             def after_chunk(s):
                 if self.history and s.scene.cycle % every == 0:
                     self.history.record(s.measure(), "cycle")
-                if self.progress:
-                    self.progress(s.scene.cycle - start_cycle, n, s)
+                if progress:
+                    progress(s.scene.cycle - start_cycle, n, s)
                 self._vtk_chunk(s)
-        progress = self.progress is not None
-        if progress:
+        if progress is not None:
             self._progress_hook("start", n, targets, sim)
         note_before = sim.box_note
         try:
-            rep = sim.cycle(n, targets, chunk_callback=after_chunk,
-                            interrupt=self.interrupt, chunk=every, resume=self._resume)
+            rep = sim.cycle(n, targets, after_chunk, self.interrupt, every, self._resume)
         except InstabilityError:
             self.flush()
             raise
         finally:
-            if progress:
+            if progress is not None:
                 self._progress_hook("end")
-            if sim.box_note and sim.box_note != note_before:
+            if sim.box_note != note_before and sim.box_note:
                 self.warn("note: " + sim.box_note)
         self.unsaved = True
         self._cycled = sim
-        for note in sim.notes:
-            self.warn(note)
+        if sim.notes:
+            for note in sim.notes:
+                self.warn(note)
         if rep.interrupted:
             self.warn(f"interrupted after {rep.steps} of {n} cycles (cycle {sim.scene.cycle}); "
                       "the state is consistent")
@@ -584,7 +592,7 @@ class Session:
     def _vtk_chunk(self, sim):
         """After a chunk of a Cycle: the next step of a VTK series when a multiple of its
         interval has been passed (so at the chunk boundary, every 50 cycles, at or after it)."""
-        series = getattr(self, "vtk_series", None)
+        series = self.vtk_series
         if series is None and self.options.vtk_every > 0:
             from .vtk_output import VtkSeries
             stem = (self.history_name or "trubal.history.csv").replace(".history.csv", "")

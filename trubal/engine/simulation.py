@@ -19,7 +19,8 @@ from .generate import place_spheres
 from .measure import contact_statistics, solid_volume
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Scene)
-from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, LAW_LINEAR, N_STATS,
+from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN, N_SERVO,
+                      N_STATS, RUN_CELL, RUN_SERVO_ACTIVE, RUN_SERVO_VALUES, RUN_STATS,
                       STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
@@ -41,6 +42,36 @@ SORT_EVERY = 1000
 # A checkpoint is copied at most this many steps apart; going back from an unstable chunk
 # runs the steps since the checkpoint again (at most this many).
 REPLAY_STEPS = 100
+
+try:     # numba's own (C) summary of an argument's type, which its dispatcher keys on
+    from numba._dispatcher import compute_fingerprint
+except ImportError:      # pragma: no cover (a numba without it: the dispatcher serves)
+    compute_fingerprint = None
+_STEP_ENTRIES = {}       # the kinds of run_steps' arguments -> its compiled function for them
+
+
+def _step_entry(args, called):
+    """run_steps' compiled function for these arguments (after the step count), or run_steps
+    itself while it has none yet (``called``: it has just been called with them; a miss then
+    is kept, and the dispatcher serves from then on).  numba's dispatcher types all 28
+    arguments at every call (1.5 us of a `c 1`); a plan's tuple holds the same objects until
+    its next refresh, so they are typed here once, as the dispatcher would type them."""
+    if compute_fingerprint is None:    # pragma: no cover
+        return run_steps
+    try:
+        key = tuple(map(compute_fingerprint, args))
+    except (TypeError, ValueError):    # pragma: no cover (an argument numba cannot key)
+        return run_steps
+    entry = _STEP_ENTRIES.get(key)
+    if entry is None:
+        sig = tuple(run_steps.typeof_pyval(a) for a in (0,) + args)
+        found = run_steps.overloads.get(sig)
+        if found is None:
+            if called:
+                _STEP_ENTRIES[key] = run_steps
+            return run_steps
+        entry = _STEP_ENTRIES[key] = found.entry_point
+    return entry
 
 
 def _thread_count():
@@ -85,9 +116,10 @@ def _type(name, value):
 class _Plan:
     """What a run takes besides the state: checked once per Cycle, and kept for the next one
     when nothing has touched the scene in between (cycle's ``resume``)."""
-    __slots__ = ("scene", "targets", "at", "dt", "rmax", "values", "active", "hertz_on", "held",
-                 "gravity", "lubrication", "hertz", "sorting", "scalars", "skin", "reach",
-                 "fixity", "walls", "has_fixity", "threaded", "alpha", "beta", "stats", "args")
+    __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "pair_laws", "hertz_on",
+                 "held", "gravity", "lubrication", "hertz", "sorting", "scalars", "skin", "reach",
+                 "fixity", "walls", "has_fixity", "threaded", "alpha", "beta", "stats", "args",
+                 "entry", "synced", "has_zero", "watch")
 
     def __init__(self):
         self.at = None
@@ -128,25 +160,27 @@ class _Watch:
 
     def look(self, sim, targets, stats):
         """The chunk's ``stats`` from the step loop (its count of servo swings is cleared)."""
-        swings, ke = int(stats[STAT_SERVO_SWINGS]), stats[STAT_KINETIC]
-        stats[STAT_SERVO_SWINGS] = 0
-        if self.ke is not None and ke > self.GROWTH * self.ke and ke > self._elastic(sim):
+        ke = stats.item(STAT_KINETIC)
+        last, self.ke = self.ke, ke
+        if last is not None and ke > self.GROWTH * last and ke > self._elastic(sim):
             self.growing += 1
+            if self.growing >= self.CHUNKS:
+                return ("the kinetic energy grew more than tenfold in each of the last "
+                        f"{self.CHUNKS} chunks, past the elastic energy, by cycle {{at}}: the "
+                        f"run is blowing up. Reduce FRAction (now "
+                        f"{sim.scene.time_step_fraction:g}) or the stiffness")
         else:
             self.growing = 0
-        self.ke = ke
-        if self.growing >= self.CHUNKS:
-            return ("the kinetic energy grew more than tenfold in each of the last "
-                    f"{self.CHUNKS} chunks, past the elastic energy, by cycle {{at}}: the run is "
-                    f"blowing up. Reduce FRAction (now {sim.scene.time_step_fraction:g}) or the "
-                    "stiffness")
-        servo = sim.scene.servo
-        if targets and not self.warned and swings >= self.SWINGS:
-            self.warned = True
-            sim.notes.append(
-                f"warning: the servo is hunting: its strain rate jumped between +edmax and "
-                f"-edmax ({servo.max_strain_rate:g}) {swings} times in the last chunk; reduce "
-                f"GAIN (now {servo.gain:g})")
+        swings = stats.item(STAT_SERVO_SWINGS)
+        if swings:
+            stats[STAT_SERVO_SWINGS] = 0
+            if targets and not self.warned and swings >= self.SWINGS:
+                self.warned = True
+                servo = sim.scene.servo
+                sim.notes.append(
+                    f"warning: the servo is hunting: its strain rate jumped between +edmax and "
+                    f"-edmax ({servo.max_strain_rate:g}) {int(swings)} times in the last chunk; "
+                    f"reduce GAIN (now {servo.gain:g})")
         return None
 
 
@@ -165,6 +199,7 @@ class Simulation:
         self.notes = []          # warnings of the last cycle, for the caller to show
         self._layout = None
         self.window = None       # Window x1 x2 y1 y2 z1 z2 (PRint only)
+        self._plan = self._recovery = None     # what the next Cycle may continue (cycle)
 
     # ----- materials and settings -------------------------------------------------------
     def set_radius(self, radius, size_type):
@@ -944,7 +979,16 @@ class Simulation:
             self.rebuild_contacts()
         plan = _Plan()
         plan.scene, plan.targets = sc, dict(targets)
-        plan.dt, plan.rmax, plan.values, plan.active = dt, rmax, values, active
+        # (a target of 0 is checked afresh: 0.0 == -0.0 would keep the other's sign)
+        plan.has_zero = 0.0 in plan.targets.values()
+        plan.watch = _Watch()
+        plan.dt, plan.rmax = dt, rmax
+        # the run's numbers (stepper's RUN_*); the cell's scalars and the stats are views
+        numbers = plan.numbers = np.zeros(N_RUN)
+        numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO] = values
+        numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO] = active
+        plan.scalars = numbers[RUN_CELL:RUN_CELL + 3]
+        plan.stats = numbers[RUN_STATS:RUN_STATS + N_STATS]
         plan.hertz_on, plan.held = hertz_on, held
         plan.gravity = sc.gravity if gravity_on else None
         lub = sc.lubrication
@@ -958,11 +1002,10 @@ class Simulation:
         mat = sc.materials
         plan.hertz = (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on \
             else None
+        plan.pair_laws = np.stack((mat.normal_stiffness, mat.shear_stiffness, mat.friction))
         plan.sorting = s.count >= SORT_FROM
         plan.alpha = sc.damping.mass_coefficient
         plan.beta = sc.damping.stiffness_coefficient
-        plan.scalars = np.zeros(3)
-        plan.stats = np.zeros(N_STATS)
         plan.skin = plan.reach = 0.0
         self._refresh_plan(plan, full=True)
         return plan
@@ -992,17 +1035,18 @@ class Simulation:
             plan.lubrication = plan.lubrication[:5] + (self._lubrication_arrays()[1],)
         # run_steps' arguments after the step count: the arrays are the scene's own, which
         # only a rebuild, a sort or a restore replaces (each refreshes the plan)
-        cell, mat, servo = sc.cell, sc.materials, sc.servo
+        cell, servo = sc.cell, sc.servo
+        plan.numbers[:RUN_CELL] = (
+            plan.dt, servo.gain, servo.max_strain_rate, servo.mode, plan.alpha, plan.beta,
+            plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT)
         plan.args = (
-            plan.dt, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius, s.mass,
-            s.inertia, s.surface_type, plan.fixity, s.force, s.moment,
+            plan.numbers, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
+            s.mass, s.inertia, s.surface_type, plan.fixity, s.force, s.moment,
             c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
-            mat.normal_stiffness, mat.shear_stiffness, mat.friction, LAW_LINEAR,
-            cell.lengths, plan.scalars, cell.strain_rate,
-            plan.values, plan.active, servo.gain, servo.max_strain_rate, servo.mode,
-            plan.alpha, plan.beta, plan.gravity, plan.has_fixity, self.planar,
-            plan.skin, plan.reach, OVERLAP_LIMIT, sc.stress, plan.stats, plan.lubrication,
-            plan.hertz, plan.walls, plan.threaded)
+            plan.pair_laws, cell.lengths, cell.strain_rate, sc.stress, plan.gravity,
+            plan.lubrication, plan.hertz, plan.walls, plan.threaded)
+        plan.entry = _step_entry(plan.args, False)
+        plan.synced = False
 
     def _run_chunk(self, plan, count):
         """Run ``count`` steps (fewer when the state goes wrong) with the list rebuilt where
@@ -1010,12 +1054,16 @@ class Simulation:
         sc = self.scene
         cell, c = sc.cell, sc.contacts
         scalars = plan.scalars
-        scalars[CELL_SHEAR_STEP] = cell.shear_step
-        scalars[CELL_TIME] = sc.time
-        scalars[CELL_STRAIN_SINCE_BUILD] = c.strain_since_build
+        if not plan.synced:     # (else the last chunk left them there, and nothing since)
+            scalars[CELL_SHEAR_STEP] = cell.shear_step
+            scalars[CELL_TIME] = sc.time
+            scalars[CELL_STRAIN_SINCE_BUILD] = c.strain_since_build
+            plan.synced = True
         done = 0
         while True:
-            steps, status = run_steps(count - done, *plan.args)
+            steps, status = plan.entry(count - done, *plan.args)
+            if plan.entry is run_steps:     # (the first call of its kind in this process)
+                plan.entry = _step_entry(plan.args, True)
             done += steps
             sc.cycle += steps
             cell.shear_step, sc.time, c.strain_since_build = scalars.tolist()
@@ -1023,8 +1071,9 @@ class Simulation:
                 return done, status
             self.rebuild_contacts()
             c = sc.contacts
-            scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
             self._refresh_plan(plan)    # the skin can follow the cell
+            scalars[CELL_STRAIN_SINCE_BUILD] = 0.0
+            plan.synced = True
             if done == count:
                 return done, STATUS_DONE
 
@@ -1053,15 +1102,15 @@ class Simulation:
         if int(n) != n or n < 0:
             raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
         sc = self.scene
-        plan = getattr(self, "_plan", None) if resume else None
-        # (a target of 0 is checked afresh: 0.0 == -0.0 would keep the other's sign)
-        if plan is None or plan.scene is not sc or plan.at != sc.cycle \
-                or plan.targets != targets or 0.0 in targets.values():
+        plan = self._plan if resume else None
+        if plan is None or plan.scene is not sc or plan.at != sc.cycle or plan.has_zero \
+                or plan.targets != targets:
             self._plan = None
             plan = self._plan_run(targets)
-        rec = getattr(self, "_recovery", None)
-        if not resume or rec is None or rec.scene is not sc or rec.at != sc.cycle:
-            rec = self._recovery = None
+        rec = self._recovery if resume else None
+        if rec is not None and (rec.scene is not sc or rec.at != sc.cycle):
+            rec = None
+        self._recovery = rec
         stats = plan.stats
         stats.fill(0.0)
         done = 0
@@ -1069,24 +1118,24 @@ class Simulation:
         first = sc.cycle
         report = CycleReport(0, False, plan.hertz_on)
         self.notes = []
-        watch = _Watch()
+        watch = plan.watch       # (a Cycle that continues the last one goes on watching)
         try:
             while done < n:
-                if plan.sorting and self._sort_due():
-                    self.sort_spheres()
-                    self._refresh_plan(plan, full=True)
-                    rec = self._recovery = None   # a restore never reaches back across a sort
                 # chunks end on whole multiples of chunk in the run's own cycle count, so a
                 # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
-                goal = min(n, done + chunk - (first + done) % chunk)
+                goal = done + chunk - (first + done) % chunk
+                if goal > n:
+                    goal = n
                 if plan.sorting:
+                    if self._sort_due():
+                        self.sort_spheres()
+                        self._refresh_plan(plan, full=True)
+                        rec = self._recovery = None   # a restore never reaches back across a sort
                     goal = min(goal, done + SORT_EVERY - sc.cycle % SORT_EVERY)
                 if rec is None or sc.cycle - rec.cycle >= REPLAY_STEPS:
                     rec = self._recovery = _Recovery(self._checkpoint(), sc)
-                at_start = sc.cycle
                 steps, status = self._run_chunk(plan, goal - done)
                 done += steps
-                report.steps = done
                 if status != STATUS_DONE:
                     # unstable: go back to the last good state (the chunk's start)
                     at = sc.cycle
@@ -1114,13 +1163,14 @@ class Simulation:
                     self._recover()
                     raise InstabilityError(why.format(at=at) + f"; the state is kept as it "
                                            f"was at cycle {sc.cycle}")
-                rec.log.append((plan, sc.cycle - at_start))
+                rec.log.append((plan, steps))
                 rec.at = plan.at = sc.cycle
                 if chunk_callback is not None:
                     chunk_callback(self)
                 if interrupt is not None and done < n and interrupt():
                     report.interrupted = True
                     break
+            report.steps = done
             plan.at = sc.cycle
             self._plan = plan
         except BaseException:
@@ -1214,6 +1264,7 @@ class Simulation:
         sim.box_note = ""
         sim.notes = []
         sim._layout = None
+        sim._plan = sim._recovery = None
         key = extra["meta"].get("lubrication_work_key")
         work = extra.get("arrays", {}).get("lubrication_work")
         if key is not None and work is not None and work.dtype == np.float64 and work.ndim == 1:

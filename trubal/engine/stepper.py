@@ -20,10 +20,10 @@ from .contact import contact_pass, contact_pass_blocks
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .motion import advance, advance_parallel
-from .servo import servo_update
+from .servo import SERVO_NAMES, servo_update
 from .walls import wall_update
 
-LAW_LINEAR = 0
+N_SERVO = len(SERVO_NAMES)
 
 STATUS_DONE = 0
 STATUS_REBUILD = 1
@@ -41,27 +41,53 @@ STAT_LUB_PAIRS, STAT_LUB_CAP, STAT_LUB_OUT, STAT_LUB_IMPLICIT = 3, 4, 5, 6
 STAT_SERVO_SWINGS = 7
 STAT_KINETIC = 8     # kinetic energy after the last step (relative to the strain field)
 N_STATS = 9
+# The run's numbers, one float array: numba unboxes every argument of every call, and one array
+# instead of eleven scalars and four small arrays saves about 1 us of each `c 1`.  Settings
+# first (flags as 0/1), then the cell's scalars (CELL_* within), the stats (STAT_* within),
+# the servo's target values and which of them are active (0/1, in SERVO_NAMES' order).
+(RUN_DT, RUN_SERVO_GAIN, RUN_SERVO_MAX_RATE, RUN_SERVO_MODE, RUN_ALPHA, RUN_BETA,
+ RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT) = range(11)
+RUN_CELL = 11
+RUN_STATS = RUN_CELL + 3
+RUN_SERVO_VALUES = RUN_STATS + N_STATS
+RUN_SERVO_ACTIVE = RUN_SERVO_VALUES + N_SERVO
+N_RUN = RUN_SERVO_ACTIVE + N_SERVO
 
 
 @nb.njit(cache=True)
-def run_steps(max_steps, dt,
+def run_steps(max_steps, numbers,
               pos, vel, angvel, rotation, radius, mass, inertia, surface_type, fixity, force, moment,
               first, second, shear_force, normal_force, sliding, drift,
-              kn_table, ks_table, mu_table, law,
-              lengths, cell_scalars, strain_rate,
-              servo_values, servo_active, servo_gain, servo_max_rate, servo_mode,
-              alpha, beta, gravity, has_fixity, planar,
-              skin, pair_reach, overlap_limit, stress, stats, lubrication, hertz=None,
+              pair_laws, lengths, strain_rate, stress, gravity, lubrication, hertz=None,
               walls=None, threaded=None):
-    """``gravity``: None or the acceleration (3,); ``lubrication``: None or the tuple
-    (viscosity, method, grid, params, lanes, work) of lubrication_pass.py (lanes: the number of
-    threads that share the contact pass and the fluid's phase 1); ``hertz``: None for the
-    linear law, else (size_type, shear modulus per type, Poisson's ratio per type) of
-    contact_hertz; ``walls``: None, else (member, position, velocity, x velocity, stress,
-    params) of walls.wall_update; ``threaded``: None for the serial passes, else the
-    blocks and buffers (bounds, start, incoming_start, incoming, cross_slot, cross_pairs,
-    cross, chunk_sums, block_stats) of contact.contact_pass_blocks, and motion over
-    fixed chunks of spheres (the same bits as the serial passes for any number of blocks)."""
+    """``numbers``: the run's numbers (RUN_* above: settings, the cell's scalars, the stats
+    this loop fills, the servo's targets); ``pair_laws``: the normal and shear stiffness and
+    friction tables, stacked; ``gravity``: None or the acceleration (3,); ``lubrication``:
+    None or the tuple (viscosity, method, grid, params, lanes, work) of lubrication_pass.py
+    (lanes: the number of threads that share the contact pass and the fluid's phase 1);
+    ``hertz``: None for the linear law, else (size_type, shear modulus per type, Poisson's
+    ratio per type) of contact_hertz; ``walls``: None, else (member, position, velocity, x
+    velocity, stress, params) of walls.wall_update; ``threaded``: None for the serial passes,
+    else the blocks and buffers (bounds, start, incoming_start, incoming, cross_slot,
+    cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks, and motion
+    over fixed chunks of spheres (the same bits as the serial passes for any number of
+    blocks)."""
+    dt = numbers[RUN_DT]
+    servo_gain = numbers[RUN_SERVO_GAIN]
+    servo_max_rate = numbers[RUN_SERVO_MAX_RATE]
+    servo_mode = int(numbers[RUN_SERVO_MODE])
+    alpha = numbers[RUN_ALPHA]
+    beta = numbers[RUN_BETA]
+    has_fixity = numbers[RUN_HAS_FIXITY] != 0.0
+    planar = numbers[RUN_PLANAR] != 0.0
+    skin = numbers[RUN_SKIN]
+    pair_reach = numbers[RUN_REACH]
+    overlap_limit = numbers[RUN_OVERLAP_LIMIT]
+    cell_scalars = numbers[RUN_CELL:RUN_CELL + 3]
+    stats = numbers[RUN_STATS:RUN_STATS + N_STATS]
+    servo_values = numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO]
+    servo_active = numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO]
+    kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
     stress_sum = np.zeros((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
@@ -76,13 +102,15 @@ def run_steps(max_steps, dt,
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
-    # lubrication: per-pair results of phase 1 (the list does not change within this call)
-    npairs = first.shape[0] if lubrication is not None else 0
-    lub_share = np.zeros(n if lubrication is not None else 0)
-    lub_fz = np.empty(npairs)
-    lub_st = np.empty(npairs, np.int64)
-    lub_geo = np.empty((npairs, 9))
-    contact_result = np.zeros(3)
+    if lubrication is not None:
+        # per-pair results of phase 1 (the list does not change within this call); a dry
+        # scene's kernel has none of this (numba drops a branch on an argument that is None)
+        npairs = first.shape[0]
+        lub_share = np.zeros(n)
+        lub_fz = np.empty(npairs)
+        lub_st = np.empty(npairs, np.int64)
+        lub_geo = np.empty((npairs, 9))
+        contact_result = np.zeros(3)
     # one block (one thread) runs the serial pass itself, with the same bits
     serial = threaded is None or threaded[0].shape[0] == 2
     steps = 0
