@@ -202,25 +202,30 @@ def effect_costs():
     return rows
 
 
-def cycle_overhead():
-    """`c 1` given 1000 times against `c 1000` once, through the command interpreter."""
+def cycle_overhead(passes=3):
+    """`c 1` given 1000 times against `c 1000` once, through the command interpreter; the
+    two alternate, and each keeps its best of ``passes`` (a single pass of either can lose a
+    few percent to whatever else the machine does)."""
     from trubal.session import Session
     import io
     sim = compacted(300)
+    s = Session(out=io.StringIO(), err=io.StringIO())
+    s.sim = copy.deepcopy(sim)
+    s.commands_done = 1
+    s.execute("c 10 s0=-1e5")
     times = {}
-    for label, lines in (("c 1000 once", ["c 1000 s0=-1e5"]),
-                         ("c 1 x 1000", ["c 1 s0=-1e5"] * 1000)):
-        s = Session(out=io.StringIO(), err=io.StringIO())
-        s.sim = copy.deepcopy(sim)
-        s.commands_done = 1
-        s.execute("c 10 s0=-1e5")
-        t0 = time.perf_counter()
-        for line in lines:
-            s.execute(line)
-        times[label] = (time.perf_counter() - t0) / 1000
-        print(f"  {label:12s} {times[label] * 1e6:8.1f} us per cycle")
+    for _ in range(passes):
+        for label, lines in (("c 1000 once", ["c 1000 s0=-1e5"]),
+                             ("c 1 x 1000", ["c 1 s0=-1e5"] * 1000)):
+            t0 = time.perf_counter()
+            for line in lines:
+                s.execute(line)
+            took = (time.perf_counter() - t0) / 1000
+            times[label] = min(times.get(label, took), took)
+    for label, took in times.items():
+        print(f"  {label:12s} {took * 1e6:8.1f} us per cycle (best of {passes})")
     ratio = times["c 1 x 1000"] / times["c 1000 once"]
-    print(f"  ratio {ratio:.2f} (goal: within 1.2)")
+    print(f"  ratio {ratio:.3f} (goal: within 1.2)")
     return times, ratio
 
 

@@ -1157,12 +1157,19 @@ class Simulation:
                     raise InstabilityError(
                         f"a cell width stopped being finite and positive at cycle {at}: the "
                         f"strain rates (GRID, or the servo's edmax) are far too large" + kept)
-                why = watch.look(self, targets, stats)
-                if why:
-                    at = sc.cycle
-                    self._recover()
-                    raise InstabilityError(why.format(at=at) + f"; the state is kept as it "
-                                           f"was at cycle {sc.cycle}")
+                # the watch has something to weigh only after a jump in kinetic energy or a
+                # servo swing; a quiet chunk is settled here, without the call
+                ke = stats.item(STAT_KINETIC)
+                if (watch.ke is not None and ke > _Watch.GROWTH * watch.ke) \
+                        or stats.item(STAT_SERVO_SWINGS):
+                    why = watch.look(self, targets, stats)
+                    if why:
+                        at = sc.cycle
+                        self._recover()
+                        raise InstabilityError(why.format(at=at) + f"; the state is kept as it "
+                                               f"was at cycle {sc.cycle}")
+                else:
+                    watch.ke, watch.growing = ke, 0
                 rec.log.append((plan, steps))
                 rec.at = plan.at = sc.cycle
                 if chunk_callback is not None:

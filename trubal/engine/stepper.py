@@ -44,14 +44,16 @@ N_STATS = 9
 # The run's numbers, one float array: numba unboxes every argument of every call, and one array
 # instead of eleven scalars and four small arrays saves about 1 us of each `c 1`.  Settings
 # first (flags as 0/1), then the cell's scalars (CELL_* within), the stats (STAT_* within),
-# the servo's target values and which of them are active (0/1, in SERVO_NAMES' order).
+# the servo's target values and which of them are active (0/1, in SERVO_NAMES' order), and
+# room for the step's stress sum (3 x 3).
 (RUN_DT, RUN_SERVO_GAIN, RUN_SERVO_MAX_RATE, RUN_SERVO_MODE, RUN_ALPHA, RUN_BETA,
  RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT) = range(11)
 RUN_CELL = 11
 RUN_STATS = RUN_CELL + 3
 RUN_SERVO_VALUES = RUN_STATS + N_STATS
 RUN_SERVO_ACTIVE = RUN_SERVO_VALUES + N_SERVO
-N_RUN = RUN_SERVO_ACTIVE + N_SERVO
+RUN_STRESS_SUM = RUN_SERVO_ACTIVE + N_SERVO
+N_RUN = RUN_STRESS_SUM + 9
 
 
 @nb.njit(cache=True)
@@ -88,15 +90,19 @@ def run_steps(max_steps, numbers,
     servo_values = numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO]
     servo_active = numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO]
     kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
-    stress_sum = np.zeros((3, 3))
+    stress_sum = numbers[RUN_STRESS_SUM:RUN_STRESS_SUM + 9].reshape((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
         if servo_active[k]:
             any_servo = True
     # contacts per sphere, needed only by the stiffness-proportional dashpots
     n = pos.shape[0]
-    count_prev = np.zeros(n if beta > 0.0 else 0, np.int64)
-    count_next = np.zeros(n if beta > 0.0 else 0, np.int64)
+    # (no allocation when they are not: each costs a `c 1` some 50 ns)
+    if beta > 0.0:
+        count_prev = np.zeros(n, np.int64)
+        count_next = np.zeros(n, np.int64)
+    else:
+        count_prev = count_next = first[:0]
     if beta > 0.0:
         for p in range(first.shape[0]):
             if normal_force[p] > 0.0:
