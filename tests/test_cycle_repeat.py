@@ -269,3 +269,19 @@ def test_the_plan_calls_the_overload_numbas_dispatcher_would(monkeypatch):
     twin.cycle(2, {"S0": -5e4})
     assert twin._plan.entry is run_steps
     _same(_state(s.sim), _state(twin))
+
+
+def test_a_whole_float_count_runs_as_its_integer_and_others_are_refused():
+    """The count goes to the compiled loop as an integer (its entry is typed for one)."""
+    from trubal.engine.simulation import EngineError
+    a = _session()
+    b = copy.deepcopy(a.sim)
+    a.sim.cycle(7)
+    b.cycle(7.0)
+    _same(_state(a.sim), _state(b))
+    before = _state(b)
+    before = [x.copy() for x in before]
+    for bad in (2.5, -1, float("nan")):
+        with pytest.raises(EngineError, match="whole number"):
+            b.cycle(bad)
+    _same(before, _state(b))

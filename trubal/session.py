@@ -296,7 +296,9 @@ class Session:
                 self.warn("warning: the servo gain or its strain-rate limit edmax is zero, so "
                           "the servo does nothing; give GAIN g edmax first")
         options = self.options
-        every = max(1, options.history_every)
+        every = options.history_every
+        if every < 1:
+            every = 1
         progress = self.progress
         # nothing to do between chunks without a history, progress display or VTK series
         after_chunk = None

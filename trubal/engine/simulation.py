@@ -1099,8 +1099,13 @@ class Simulation:
         that call, and its recovery point, are then used again (so that `c 1` given many times
         costs about what one long Cycle does per step)."""
         targets = targets or {}
-        if int(n) != n or n < 0:
-            raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n:g})")
+        if n.__class__ is not int:
+            if not math.isfinite(n) or int(n) != n:
+                raise EngineError(f"the number of cycles must be a whole number >= 0 (got "
+                                  f"{n:g})")
+            n = int(n)
+        if n < 0:
+            raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n})")
         sc = self.scene
         plan = self._plan if resume else None
         if plan is None or plan.scene is not sc or plan.at != sc.cycle or plan.has_zero \
@@ -1117,7 +1122,8 @@ class Simulation:
         chunk = chunk or n or 1
         first = sc.cycle
         report = CycleReport(0, False, plan.hertz_on)
-        self.notes = []
+        if self.notes:
+            self.notes = []
         watch = plan.watch       # (a Cycle that continues the last one goes on watching)
         try:
             while done < n:
