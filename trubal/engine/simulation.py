@@ -1006,7 +1006,6 @@ class Simulation:
         plan.sorting = s.count >= SORT_FROM
         plan.alpha = sc.damping.mass_coefficient
         plan.beta = sc.damping.stiffness_coefficient
-        plan.skin = plan.reach = 0.0
         self._refresh_plan(plan, full=True)
         return plan
 
@@ -1188,7 +1187,7 @@ class Simulation:
             self._plan = plan
         except BaseException:
             # (an error between chunks leaves the state consistent, but nothing to resume)
-            if getattr(self, "_recovery", None) is not None and self._recovery.at != sc.cycle:
+            if self._recovery is not None and self._recovery.at != sc.cycle:
                 self._recovery = None
             raise
         finally:
