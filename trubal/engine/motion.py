@@ -11,6 +11,7 @@ cell (periodic.wrap_centre, with the cell's widths after this step) in the same 
 import numba as nb
 import numpy as np
 
+from .contact import CHUNK
 from .periodic import wrap_centre
 
 
@@ -25,37 +26,61 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, mom
     lx, ly, lz = lengths[0], lengths[1], lengths[2]
     worst = 0.0
     kinetic = 0.0
+    # each sphere's values are read once into locals and stored once: numba's arrays may
+    # alias, so a value read again after a store to another array is loaded again
     for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
-        am = dt / mass[i]
-        ai = dt / inertia[i]
-        for k in range(3):
-            if has_fixity and fixity[i, k]:
-                continue
-            vel[i, k] = (vel[i, k] * c1 + force[i, k] * am) * c2
-        for k in range(3):
-            if has_fixity and fixity[i, 3 + k]:
-                continue
-            angvel[i, k] = (angvel[i, k] * c1 + moment[i, k] * ai) * c2
+        m = mass[i]
+        inert = inertia[i]
+        am = dt / m
+        ai = dt / inert
+        vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
+        wx, wy, wz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
+        if not has_fixity:
+            vx = (vx * c1 + force[i, 0] * am) * c2
+            vy = (vy * c1 + force[i, 1] * am) * c2
+            vz = (vz * c1 + force[i, 2] * am) * c2
+            wx = (wx * c1 + moment[i, 0] * ai) * c2
+            wy = (wy * c1 + moment[i, 1] * ai) * c2
+            wz = (wz * c1 + moment[i, 2] * ai) * c2
+        else:
+            if not fixity[i, 0]:
+                vx = (vx * c1 + force[i, 0] * am) * c2
+            if not fixity[i, 1]:
+                vy = (vy * c1 + force[i, 1] * am) * c2
+            if not fixity[i, 2]:
+                vz = (vz * c1 + force[i, 2] * am) * c2
+            if not fixity[i, 3]:
+                wx = (wx * c1 + moment[i, 0] * ai) * c2
+            if not fixity[i, 4]:
+                wy = (wy * c1 + moment[i, 1] * ai) * c2
+            if not fixity[i, 5]:
+                wz = (wz * c1 + moment[i, 2] * ai) * c2
         if planar:
-            vel[i, 2] = 0.0
-            angvel[i, 0] = 0.0
-            angvel[i, 1] = 0.0
-        ux, uy, uz = vel[i, 0] * dt, vel[i, 1] * dt, vel[i, 2] * dt
+            vz = 0.0
+            wx = 0.0
+            wy = 0.0
+        vel[i, 0], vel[i, 1], vel[i, 2] = vx, vy, vz
+        angvel[i, 0], angvel[i, 1], angvel[i, 2] = wx, wy, wz
+        ux, uy, uz = vx * dt, vy * dt, vz * dt
         x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
-        pos[i, 0], pos[i, 1], pos[i, 2] = wrap_centre(
-            x + ux + (ed11 * x + gdot * y) * dt, y + uy + ed22 * y * dt, z + uz + ed33 * z * dt,
-            lx, ly, lz, shear_step)
-        rotation[i, 0] += angvel[i, 0] * dt
-        rotation[i, 1] += angvel[i, 1] * dt
-        rotation[i, 2] += angvel[i, 2] * dt
-        drift[i, 0] += ux
-        drift[i, 1] += uy
-        drift[i, 2] += uz
-        d2 = drift[i, 0] ** 2 + drift[i, 1] ** 2 + drift[i, 2] ** 2
+        x = x + ux + (ed11 * x + gdot * y) * dt
+        y = y + uy + ed22 * y * dt
+        z = z + uz + ed33 * z * dt
+        # one test (no short-circuit branches) for the usual centre still inside the cell
+        if (x >= lx) | (x < 0.0) | (y >= ly) | (y < 0.0) | (z >= lz) | (z < 0.0):
+            x, y, z = wrap_centre(x, y, z, lx, ly, lz, shear_step)
+        pos[i, 0], pos[i, 1], pos[i, 2] = x, y, z
+        rotation[i, 0] += wx * dt
+        rotation[i, 1] += wy * dt
+        rotation[i, 2] += wz * dt
+        sx = drift[i, 0] + ux
+        sy = drift[i, 1] + uy
+        sz = drift[i, 2] + uz
+        drift[i, 0], drift[i, 1], drift[i, 2] = sx, sy, sz
+        d2 = sx ** 2 + sy ** 2 + sz ** 2
         if d2 > worst:
             worst = d2
-        kinetic += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2) + inertia[i] * (
-            angvel[i, 0] ** 2 + angvel[i, 1] ** 2 + angvel[i, 2] ** 2)
+        kinetic += m * (vx ** 2 + vy ** 2 + vz ** 2) + inert * (wx ** 2 + wy ** 2 + wz ** 2)
     return worst, kinetic
 
 
@@ -72,26 +97,32 @@ def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, ha
     return worst, 0.5 * kinetic
 
 
-CHUNK = 256      # spheres per work item of the threaded update: fixed, whatever the threads
+# The threaded update runs over the contact pass's blocks: each thread moves the spheres whose
+# forces it has just summed, still in its own cache (a thread's share of fixed 256-sphere
+# chunks did not match its block).  The kinetic energy is summed per CHUNK of spheres (the
+# contact pass's stress chunk, on which the blocks are cut), the chunks in order, so the sum
+# does not depend on the blocks.
 
 
 @nb.njit(cache=True, parallel=True)
-def advance_parallel(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity,
-                     has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift, planar):
-    """advance() over fixed chunks of spheres in parallel (large scenes): the same positions
-    and velocities; the chunks' kinetic energies are summed in chunk order, so the result does
-    not depend on the number of threads (only its rounding differs from the serial sum)."""
+def advance_blocks(bounds, parts, pos, vel, angvel, rotation, mass, inertia, force, moment,
+                   fixity, has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift,
+                   planar):
+    """advance() over the blocks ``bounds`` (contact.block_bounds, on multiples of CHUNK) in
+    parallel, with the serial positions and velocities for any blocks; ``parts``: scratch of
+    (number of CHUNKs, 2).  (Allocated by the caller: an np.zeros in this function would be a
+    parallel loop of its own, another thread start, 4 us a step.)"""
     n = pos.shape[0]
-    n_chunks = (n + CHUNK - 1) // CHUNK
-    part = np.zeros((n_chunks, 2))
-    for c in nb.prange(n_chunks):
-        part[c, 0], part[c, 1] = _advance_range(c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel,
-                                                angvel, rotation, mass, inertia, force, moment,
-                                                fixity, has_fixity, alpha, dt, strain_rate,
-                                                drift, planar, lengths, shear_step)
+    blocks = bounds.shape[0] - 1
+    for b in nb.prange(blocks):
+        for c in range(bounds[b] // CHUNK, (bounds[b + 1] + CHUNK - 1) // CHUNK):
+            parts[c, 0], parts[c, 1] = _advance_range(
+                c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel, angvel, rotation, mass, inertia,
+                force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift, planar,
+                lengths, shear_step)
     worst = 0.0
     kinetic = 0.0
-    for c in range(n_chunks):
-        worst = max(worst, part[c, 0])
-        kinetic += part[c, 1]
+    for c in range((n + CHUNK - 1) // CHUNK):
+        worst = max(worst, parts[c, 0])
+        kinetic += parts[c, 1]
     return worst, 0.5 * kinetic

@@ -859,7 +859,8 @@ class Simulation:
             slot, pairs = cross_slots(bounds, c.start, c.first, c.second)
             buf = (bounds, c.start, incoming_start, incoming, slot, pairs,
                    np.zeros((pairs.shape[0], N_CROSS)),
-                   np.zeros(((s.count + CHUNK - 1) // CHUNK, N_STRESS)), np.zeros((blocks, 3)))
+                   np.zeros(((s.count + CHUNK - 1) // CHUNK, N_STRESS)), np.zeros((blocks, 3)),
+                   np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)))
             self._threaded = buf
         return buf
 

@@ -19,7 +19,7 @@ import numpy as np
 from .contact import contact_pass, contact_pass_blocks
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
-from .motion import advance, advance_parallel
+from .motion import advance, advance_blocks
 from .servo import SERVO_NAMES, servo_update
 from .walls import wall_update
 
@@ -71,9 +71,9 @@ def run_steps(max_steps, numbers,
     ratio per type) of contact_hertz; ``walls``: None, else (member, position, velocity, x
     velocity, stress, params) of walls.wall_update; ``threaded``: None for the serial passes,
     else the blocks and buffers (bounds, start, incoming_start, incoming, cross_slot,
-    cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks, and motion
-    over fixed chunks of spheres (the same bits as the serial passes for any number of
-    blocks)."""
+    cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks and motion's
+    scratch (motion.advance_blocks), motion then over the same blocks (the same bits as the
+    serial passes for any number of blocks)."""
     dt = numbers[RUN_DT]
     servo_gain = numbers[RUN_SERVO_GAIN]
     servo_max_rate = numbers[RUN_SERVO_MAX_RATE]
@@ -148,7 +148,7 @@ def run_steps(max_steps, numbers,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
         else:
             (t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross, t_chunks,
-             t_blocks) = threaded
+             t_blocks, _) = threaded
             n_c, n_s, worst = contact_pass_blocks(
                 t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross,
                 pos, vel, angvel, radius, surface_type, first, second,
@@ -217,9 +217,11 @@ def run_steps(max_steps, numbers,
                 pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
                 alpha, dt, lengths, shear_step, strain_rate, drift, planar)
         else:
-            max_drift2, stats[STAT_KINETIC] = advance_parallel(
-                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-                alpha, dt, lengths, shear_step, strain_rate, drift, planar)
+            # (over the contact pass's blocks, threaded[9] its scratch)
+            max_drift2, stats[STAT_KINETIC] = advance_blocks(
+                threaded[0], threaded[9], pos, vel, angvel, rotation, mass, inertia, force,
+                moment, fixity, has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift,
+                planar)
         # a velocity gone non-finite shows in the kinetic energy even where no listed pair
         # (and so no stress) would see it
         if not np.isfinite(stats[STAT_KINETIC]):
