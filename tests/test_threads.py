@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from trubal.engine import simulation as simmod
+from trubal.engine.stepper import STAT_KINETIC
 from helpers import lattice
 
 
@@ -24,12 +25,12 @@ def jiggled_fcc(nx=10):
     return sim
 
 
-def run(sim, threads, steps=30):
+def run(sim, threads, steps=30, targets=None):
     sim = copy.deepcopy(sim)
     old = numba.get_num_threads()
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     try:
-        sim.cycle(steps)
+        sim.cycle(steps, targets)
     finally:
         numba.set_num_threads(old)
     return sim
@@ -107,6 +108,119 @@ def test_hertz_law_with_dashpots_gives_the_serial_bits(scene, monkeypatch):
     # the Hertz force differs from the linear springs'
     linear = run(scene, 1, steps=12)
     assert not np.allclose(linear.scene.contacts.normal_force, serial.scene.contacts.normal_force)
+
+
+two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                                 reason="needs two threads")
+
+
+def with_effects(scene):
+    """The scene with gravity, two held spheres, mass damping and the servo's targets."""
+    sim = copy.deepcopy(scene)
+    s = sim.scene.spheres
+    sim.set_gravity(0.0, 0.0, -0.05 * 1e7 * 0.01 / s.mass[0])   # 5% of a contact's force
+    sim.set_fixity([1, 1, 1, 0, 0, 0], 5)
+    sim.set_fixity([0, 0, 0, 1, 1, 1], 600)
+    sim.set_damping(0.3, 1.0, 0, 1)          # mass-proportional only
+    sim.set_servo_gain(1e-6, 1e-3)
+    return sim, {"S0": -2e3}
+
+
+@two_threads
+def test_one_parallel_loop_per_run_gives_the_bits_of_one_per_phase(scene, monkeypatch):
+    """With a thread for each block, a whole run is one parallel loop whose threads meet at
+    barriers (stepper._run_blocks); told there are fewer threads, the same blocks run a
+    parallel loop per phase of each step.  Both, and the serial passes, give the same bits,
+    with gravity, held spheres, mass damping and the servo switched on."""
+    sim, targets = with_effects(scene)
+    one_loop = run(sim, 2, steps=40, targets=targets)
+    assert one_loop._threaded[0].shape[0] == 3
+    monkeypatch.setattr(simmod, "_threads_now", lambda: 1)
+    per_phase = run(sim, 2, steps=40, targets=targets)
+    monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+    serial = run(sim, 1, steps=40, targets=targets)
+    assert serial._threaded is None
+    for a, b, c in zip(state(one_loop), state(per_phase), state(serial)):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+    for got in (one_loop, per_phase):
+        assert got.scene.cycle == serial.scene.cycle == 40
+        assert got.scene.cell.lengths.tolist() == serial.scene.cell.lengths.tolist()
+        assert got.scene.time == serial.scene.time
+    # the stats too (the kinetic energy is summed per chunk of spheres in blocks, so only
+    # its rounding may differ from the serial sum)
+    assert one_loop._plan.stats.tolist() == per_phase._plan.stats.tolist()
+    kinetic = STAT_KINETIC
+    for k, (a, b) in enumerate(zip(one_loop._plan.stats, serial._plan.stats)):
+        assert a == b or (k == kinetic and abs(a - b) <= 1e-12 * abs(b)), (k, a, b)
+    s = serial.scene.spheres
+    held = s.storage_index(5)
+    assert np.all(s.velocity[held] == scene.scene.spheres.velocity[scene.scene.spheres
+                                                                   .storage_index(5)])
+    assert serial.scene.cell.strain_rate[0] != 0.0          # the servo acted
+
+
+def _overflowing(sim):
+    # a velocity whose kinetic energy overflows: seen only after motion
+    sim.scene.spheres.velocity[17] = (1e308, 1e308, 0.0)
+
+
+def _overlapping(sim):
+    # a sphere moved onto its neighbour: seen by the contact pass's largest overlap
+    s = sim.scene.spheres
+    s.position[40] = s.position[41] + 0.3 * (s.position[40] - s.position[41])
+
+
+@two_threads
+@pytest.mark.parametrize("spoil", [_overflowing, _overlapping])
+def test_an_unstable_run_stops_alike_in_one_parallel_loop(scene, spoil, monkeypatch):
+    """A run gone wrong mid-chunk: in one parallel loop it stops where the serial run stops,
+    with the same complaint, and both go back to the same state."""
+    sim = run(scene, 2, steps=3)
+    spoil(sim)
+    outcome = []
+    for serial in (False, True):
+        if serial:
+            monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+        got = copy.deepcopy(sim)
+        old = numba.get_num_threads()
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        try:
+            with pytest.raises(simmod.InstabilityError) as e:
+                got.cycle(20)
+        finally:
+            numba.set_num_threads(old)
+        outcome.append((str(e.value), got.scene.cycle, [a.copy() for a in state(got)]))
+    assert outcome[0][0] == outcome[1][0] and outcome[0][1] == outcome[1][1]
+    for a, b in zip(outcome[0][2], outcome[1][2]):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+@two_threads
+def test_more_threads_than_cores_still_meet(tmp_path):
+    """Four threads on a machine of two cores: the barriers' waits yield the CPU, so the run
+    ends, with the serial bits (in a process of its own: numba's pool size is fixed at start)."""
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "four.py"
+    script.write_text(
+        "import copy, numba, numpy as np\n"
+        "import test_threads as t\n"
+        "from trubal.engine import simulation as simmod\n"
+        "assert numba.get_num_threads() == 4\n"
+        "scene = t.jiggled_fcc()\n"
+        "four = t.run(scene, 4, steps=20)\n"
+        "assert four._threaded[0].shape[0] == 5\n"
+        "simmod.THREADED_FROM = 10 ** 9\n"
+        "serial = t.run(scene, 1, steps=20)\n"
+        "assert all(np.array_equal(a, b) for a, b in zip(t.state(four), t.state(serial)))\n"
+        "print('same bits')\n")
+    env = dict(os.environ, NUMBA_NUM_THREADS="4",
+               PYTHONPATH=os.pathsep.join([os.path.dirname(__file__),
+                                           os.path.dirname(os.path.dirname(__file__))]))
+    done = subprocess.run([sys.executable, str(script)], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0 and "same bits" in done.stdout, done.stderr[-2000:]
 
 
 def test_replay_from_the_checkpoint_gives_the_same_bits_in_blocks(scene, monkeypatch):

@@ -466,6 +466,99 @@ def cross_slots(bounds, start, first, second):
     return slot, pairs
 
 
+# The two phases of one block, called from contact_pass_blocks' parallel loops and from the
+# step loop's single parallel loop (stepper._run_blocks).  _nrt=False: pair_contact is inlined
+# at numba's IR level, and outside a parallel loop numba then counted references to the dozen
+# arrays it passes at every pair (125 ns a pair against 50); neither function allocates.
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
+                   first, second, shear_force, normal_force, sliding, kn_table, ks_table,
+                   mu_table, beta, mass, count_prev, lengths, shear_step, strain_rate, dt,
+                   hertz):
+    """Phase 1, block b's share: the pairs reaching into a later block, computed once and
+    kept in ``cross`` for both of their spheres (shared out evenly among the blocks: they all
+    belong to the earlier ones)."""
+    n_cross = cross_pairs.shape[0]
+    per = (n_cross + blocks - 1) // blocks
+    for q in range(np.uint64(b * per), np.uint64(min(n_cross, (b + 1) * per))):
+        p = np.uint64(cross_pairs[q])
+        state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
+            p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
+            normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
+            count_prev, lengths, shear_step, strain_rate, dt, hertz)
+        cross[q, 0] = fx
+        cross[q, 1] = fy
+        cross[q, 2] = fz
+        cross[q, 3] = cx
+        cross[q, 4] = cy
+        cross[q, 5] = cz
+        cross[q, 6] = state
+        cross[q, 7] = dx
+        cross[q, 8] = dy
+        cross[q, 9] = dz
+        cross[q, 10] = r
+
+
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
+               pos, vel, angvel, radius, surface_type, first, second,
+               shear_force, normal_force, sliding,
+               kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+               lengths, shear_step, strain_rate, dt, force, moment, chunk_sums, block_stats,
+               hertz):
+    """Phase 2, block b: its spheres' shares of the pairs between blocks first (after phase 1
+    of every block), then its own rows; its contacts, sliding and worst overlap go to
+    block_stats[b]."""
+    lo = bounds[b]
+    hi = bounds[b + 1]
+    own = start[lo]
+    for k in range(np.uint64(lo), np.uint64(hi)):
+        # (the block clears its own spheres: the step loop leaves that to this pass)
+        force[k, 0] = 0.0
+        force[k, 1] = 0.0
+        force[k, 2] = 0.0
+        moment[k, 0] = 0.0
+        moment[k, 1] = 0.0
+        moment[k, 2] = 0.0
+        rk = radius[k]
+        for t in range(np.uint64(incoming_start[k]), np.uint64(incoming_start[k + 1])):
+            p = incoming[t]
+            if p >= own:
+                break
+            q = np.uint64(cross_slot[p])
+            if cross[q, 6] == 0.0:
+                continue
+            force[k, 0] += cross[q, 0]
+            force[k, 1] += cross[q, 1]
+            force[k, 2] += cross[q, 2]
+            moment[k, 0] -= rk * cross[q, 3]
+            moment[k, 1] -= rk * cross[q, 4]
+            moment[k, 2] -= rk * cross[q, 5]
+            if beta > 0.0:
+                count_next[k] += 1
+    n_c, n_s, worst = _rows(own, start[hi], hi, pos, vel, angvel, radius, surface_type,
+                            first, second, shear_force, normal_force, sliding, kn_table,
+                            ks_table, mu_table, beta, mass, count_prev, count_next, lengths,
+                            shear_step, strain_rate, dt, force, moment, chunk_sums,
+                            cross_slot, cross, hertz)
+    block_stats[b, 0] = n_c
+    block_stats[b, 1] = n_s
+    block_stats[b, 2] = worst
+
+
+@nb.njit(cache=True)
+def block_totals(block_stats):
+    """The blocks' (contacts, sliding, worst overlap) together."""
+    n_c = 0
+    n_s = 0
+    worst = 0.0
+    for b in range(block_stats.shape[0]):
+        n_c += int(block_stats[b, 0])
+        n_s += int(block_stats[b, 1])
+        worst = max(worst, block_stats[b, 2])
+    return n_c, n_s, worst
+
+
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross,
                         pos, vel, angvel, radius, surface_type, first, second,
@@ -479,71 +572,16 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
     (neighbors.reverse_index); ``cross_slot``, ``cross_pairs``: from cross_slots for these
     bounds; ``cross``: their buffer.  Returns what contact_pass returns."""
     blocks = bounds.shape[0] - 1
-    # 1. pairs reaching into a later block: computed once, kept for both of their spheres
-    # (shared out evenly: they all belong to the earlier blocks)
-    n_cross = cross_pairs.shape[0]
-    per = (n_cross + blocks - 1) // blocks
     for b in nb.prange(blocks):
-        for q in range(np.uint64(b * per), np.uint64(min(n_cross, (b + 1) * per))):
-            p = np.uint64(cross_pairs[q])
-            state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
-                p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
-                normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
-                count_prev, lengths, shear_step, strain_rate, dt, hertz)
-            cross[q, 0] = fx
-            cross[q, 1] = fy
-            cross[q, 2] = fz
-            cross[q, 3] = cx
-            cross[q, 4] = cy
-            cross[q, 5] = cz
-            cross[q, 6] = state
-            cross[q, 7] = dx
-            cross[q, 8] = dy
-            cross[q, 9] = dz
-            cross[q, 10] = r
-    # 2. each block: its spheres' shares of those pairs first, then its own rows
+        cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
+                       first, second, shear_force, normal_force, sliding, kn_table, ks_table,
+                       mu_table, beta, mass, count_prev, lengths, shear_step, strain_rate, dt,
+                       hertz)
     for b in nb.prange(blocks):
-        lo = bounds[b]
-        hi = bounds[b + 1]
-        own = start[lo]
-        for k in range(np.uint64(lo), np.uint64(hi)):
-            # (the block clears its own spheres: the step loop leaves that to this pass)
-            force[k, 0] = 0.0
-            force[k, 1] = 0.0
-            force[k, 2] = 0.0
-            moment[k, 0] = 0.0
-            moment[k, 1] = 0.0
-            moment[k, 2] = 0.0
-            rk = radius[k]
-            for t in range(np.uint64(incoming_start[k]), np.uint64(incoming_start[k + 1])):
-                p = incoming[t]
-                if p >= own:
-                    break
-                q = np.uint64(cross_slot[p])
-                if cross[q, 6] == 0.0:
-                    continue
-                force[k, 0] += cross[q, 0]
-                force[k, 1] += cross[q, 1]
-                force[k, 2] += cross[q, 2]
-                moment[k, 0] -= rk * cross[q, 3]
-                moment[k, 1] -= rk * cross[q, 4]
-                moment[k, 2] -= rk * cross[q, 5]
-                if beta > 0.0:
-                    count_next[k] += 1
-        n_c, n_s, worst = _rows(own, start[hi], hi, pos, vel, angvel, radius, surface_type,
-                                first, second, shear_force, normal_force, sliding, kn_table,
-                                ks_table, mu_table, beta, mass, count_prev, count_next, lengths,
-                                shear_step, strain_rate, dt, force, moment, chunk_sums,
-                                cross_slot, cross, hertz)
-        block_stats[b, 0] = n_c
-        block_stats[b, 1] = n_s
-        block_stats[b, 2] = worst
+        block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
+                   pos, vel, angvel, radius, surface_type, first, second, shear_force,
+                   normal_force, sliding, kn_table, ks_table, mu_table, beta, mass, count_prev,
+                   count_next, lengths, shear_step, strain_rate, dt, force, moment, chunk_sums,
+                   block_stats, hertz)
     _reduce_stress(chunk_sums, stress_sum)
-    n_c = 0
-    n_s = 0
-    worst = 0.0
-    for b in range(blocks):
-        n_c += int(block_stats[b, 0])
-        n_s += int(block_stats[b, 1])
-        worst = max(worst, block_stats[b, 2])
-    return n_c, n_s, worst
+    return block_totals(block_stats)

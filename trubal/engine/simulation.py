@@ -21,7 +21,7 @@ from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Scene)
 from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN, N_SERVO,
                       N_STATS, RUN_CELL, RUN_SERVO_ACTIVE, RUN_SERVO_VALUES, RUN_STATS,
-                      STAT_KINETIC, STAT_SERVO_SWINGS,
+                      RUN_THREADS, STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
                       STATUS_REBUILD, run_steps)
@@ -77,6 +77,12 @@ def _step_entry(args, called):
 def _thread_count():
     """How many threads the parallel passes split their work for (numba's setting; the
     split never changes the results)."""
+    return numba.get_num_threads()
+
+
+def _threads_now():
+    """The threads numba starts now: the step loop runs its blocks as one parallel loop only
+    with a thread for each (a test may ask _thread_count for more blocks than that)."""
     return numba.get_num_threads()
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
@@ -1036,7 +1042,7 @@ class Simulation:
         # run_steps' arguments after the step count: the arrays are the scene's own, which
         # only a rebuild, a sort or a restore replaces (each refreshes the plan)
         cell, servo = sc.cell, sc.servo
-        plan.numbers[:RUN_CELL] = (
+        plan.numbers[:RUN_THREADS] = (
             plan.dt, servo.gain, servo.max_strain_rate, servo.mode, plan.alpha, plan.beta,
             plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT)
         plan.args = (
@@ -1059,6 +1065,9 @@ class Simulation:
             scalars[CELL_TIME] = sc.time
             scalars[CELL_STRAIN_SINCE_BUILD] = c.strain_since_build
             plan.synced = True
+        if plan.threaded is not None:
+            # (a thread for each block, or the blocks' passes one after another: stepper)
+            plan.numbers[RUN_THREADS] = _threads_now()
         done = 0
         while True:
             steps, status = plan.entry(count - done, *plan.args)

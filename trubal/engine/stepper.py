@@ -16,11 +16,13 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import contact_pass, contact_pass_blocks
+from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
+                      contact_pass_blocks, cross_contacts)
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
-from .motion import advance, advance_blocks
+from .motion import CHUNK, _advance_range, advance, advance_blocks
 from .servo import SERVO_NAMES, servo_update
+from .sync import N_BARRIER, barrier
 from .walls import wall_update
 
 N_SERVO = len(SERVO_NAMES)
@@ -48,12 +50,69 @@ N_STATS = 9
 # room for the step's stress sum (3 x 3).
 (RUN_DT, RUN_SERVO_GAIN, RUN_SERVO_MAX_RATE, RUN_SERVO_MODE, RUN_ALPHA, RUN_BETA,
  RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT) = range(11)
-RUN_CELL = 11
+# numba's thread count for this call (set by the caller: read inside compiled code, numba's
+# own count would keep this loop out of the kernel cache); blocks run as one parallel loop
+# only when there is a thread for each (_run_blocks)
+RUN_THREADS = 11
+RUN_CELL = 12
 RUN_STATS = RUN_CELL + 3
 RUN_SERVO_VALUES = RUN_STATS + N_STATS
 RUN_SERVO_ACTIVE = RUN_SERVO_VALUES + N_SERVO
 RUN_STRESS_SUM = RUN_SERVO_ACTIVE + N_SERVO
 N_RUN = RUN_STRESS_SUM + 9
+
+
+@nb.njit(cache=True)
+def _settle_forces(stress_sum, stress, lengths, stats, n_c, n_s, worst, overlap_limit,
+                   any_servo, strain_rate, servo_values, servo_active, servo_gain,
+                   servo_max_rate, servo_mode):
+    """After a step's forces: the cell stress, the contact stats, the checks, and the servo's
+    new strain rates.  STATUS_DONE, or why the run must stop here."""
+    volume = lengths[0] * lengths[1] * lengths[2]
+    for a in range(3):
+        for b in range(3):
+            stress[a, b] = -0.5 * (stress_sum[a, b] + stress_sum[b, a]) / volume
+    stats[STAT_CONTACTS] = n_c
+    stats[STAT_SLIDING] = n_s
+    stats[STAT_WORST_OVERLAP] = worst
+    if not np.isfinite(stress[0, 0] + stress[1, 1] + stress[2, 2] + stress[0, 1]):
+        return STATUS_NONFINITE
+    if worst > overlap_limit:
+        return STATUS_OVERLAP
+    if any_servo:
+        before = strain_rate[0] + strain_rate[1] + strain_rate[2]
+        servo_update(stress, strain_rate, servo_values, servo_active, servo_gain,
+                     servo_max_rate, servo_mode)
+        after = strain_rate[0] + strain_rate[1] + strain_rate[2]
+        if servo_max_rate > 0.0 and abs(before - after) > 1.9 * servo_max_rate:
+            stats[STAT_SERVO_SWINGS] += 1
+    return STATUS_DONE
+
+
+@nb.njit(cache=True)
+def _deform_cell(lengths, strain_rate, cell_scalars, dt):
+    """The cell deforms with the rates the spheres follow in this step; its new widths and
+    shear step come before motion, so that the motion pass wraps each moved centre into the
+    new cell at once.  STATUS_DONE, or STATUS_CELL for a cell gone wrong."""
+    shear_step = cell_scalars[CELL_SHEAR_STEP]
+    gdot = 2.0 * strain_rate[3]
+    shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt
+    lengths[0] *= 1.0 + strain_rate[0] * dt
+    lengths[1] *= 1.0 + strain_rate[1] * dt
+    lengths[2] *= 1.0 + strain_rate[2] * dt
+    if not (lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0
+            and np.isfinite(lengths[0] + lengths[1] + lengths[2])):
+        return STATUS_CELL
+    shear_step -= lengths[0] * np.floor(shear_step / lengths[0])
+    cell_scalars[CELL_SHEAR_STEP] = shear_step
+    return STATUS_DONE
+
+
+@nb.njit(cache=True, inline="always")
+def _strain_of_step(strain_rate, dt):
+    """The cell's strain in one step, as the list's reach counts it."""
+    return (abs(strain_rate[0]) + abs(strain_rate[1]) + abs(strain_rate[2])
+            + abs(2.0 * strain_rate[3])) * dt
 
 
 @nb.njit(cache=True)
@@ -108,6 +167,15 @@ def run_steps(max_steps, numbers,
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
+    if threaded is not None and lubrication is None and walls is None:
+        # a block per thread: the whole run in one parallel loop (threads meet at barriers)
+        blocks = threaded[0].shape[0] - 1
+        if blocks > 1 and blocks == numbers[RUN_THREADS]:
+            return _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass,
+                               inertia, surface_type, fixity, force, moment, first, second,
+                               shear_force, normal_force, sliding, drift, pair_laws, lengths,
+                               strain_rate, stress, gravity, hertz, threaded, count_prev,
+                               count_next, any_servo)
     if lubrication is not None:
         # per-pair results of phase 1 (the list does not change within this call); a dry
         # scene's kernel has none of this (numba drops a branch on an argument that is None)
@@ -174,44 +242,19 @@ def run_steps(max_steps, numbers,
             stats[STAT_LUB_CAP] += n_cap
             stats[STAT_LUB_OUT] += n_out
             stats[STAT_LUB_IMPLICIT] += n_imp
-        volume = lengths[0] * lengths[1] * lengths[2]
-        for a in range(3):
-            for b in range(3):
-                stress[a, b] = -0.5 * (stress_sum[a, b] + stress_sum[b, a]) / volume
-        stats[STAT_CONTACTS] = n_c
-        stats[STAT_SLIDING] = n_s
-        stats[STAT_WORST_OVERLAP] = worst
-        if not np.isfinite(stress[0, 0] + stress[1, 1] + stress[2, 2] + stress[0, 1]):
-            status = STATUS_NONFINITE
+        status = _settle_forces(stress_sum, stress, lengths, stats, n_c, n_s, worst,
+                                overlap_limit, any_servo, strain_rate, servo_values,
+                                servo_active, servo_gain, servo_max_rate, servo_mode)
+        if status != STATUS_DONE:
             break
-        if worst > overlap_limit:
-            status = STATUS_OVERLAP
-            break
-        if any_servo:
-            before = strain_rate[0] + strain_rate[1] + strain_rate[2]
-            servo_update(stress, strain_rate, servo_values, servo_active, servo_gain,
-                         servo_max_rate, servo_mode)
-            after = strain_rate[0] + strain_rate[1] + strain_rate[2]
-            if servo_max_rate > 0.0 and abs(before - after) > 1.9 * servo_max_rate:
-                stats[STAT_SERVO_SWINGS] += 1
         if walls is not None:
             w_member, w_pos, w_vel, w_xvel, w_stress, w_params = walls
             wall_update(force, vel, angvel, w_member, w_pos, w_vel, w_xvel, w_stress, w_params,
                         lengths[0] * lengths[2], dt)
-        # the cell deforms with the same rates the spheres follow in this step; its new
-        # widths and shear step come first, so that the motion pass wraps each moved centre
-        # into the new cell at once
-        gdot = 2.0 * strain_rate[3]
-        shear_step = shear_step * (1.0 + strain_rate[0] * dt) + gdot * lengths[1] * dt
-        lengths[0] *= 1.0 + strain_rate[0] * dt
-        lengths[1] *= 1.0 + strain_rate[1] * dt
-        lengths[2] *= 1.0 + strain_rate[2] * dt
-        if not (lengths[0] > 0.0 and lengths[1] > 0.0 and lengths[2] > 0.0
-                and np.isfinite(lengths[0] + lengths[1] + lengths[2])):
-            status = STATUS_CELL
+        status = _deform_cell(lengths, strain_rate, cell_scalars, dt)
+        if status != STATUS_DONE:
             break
-        shear_step -= lengths[0] * np.floor(shear_step / lengths[0])
-        cell_scalars[CELL_SHEAR_STEP] = shear_step
+        shear_step = cell_scalars[CELL_SHEAR_STEP]
         if threaded is None:
             max_drift2, stats[STAT_KINETIC] = advance(
                 pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
@@ -229,11 +272,135 @@ def run_steps(max_steps, numbers,
             status = STATUS_NONFINITE
             break
         cell_scalars[CELL_TIME] += dt
-        cell_scalars[CELL_STRAIN_SINCE_BUILD] += (abs(strain_rate[0]) + abs(strain_rate[1])
-                                                  + abs(strain_rate[2]) + abs(gdot)) * dt
+        cell_scalars[CELL_STRAIN_SINCE_BUILD] += _strain_of_step(strain_rate, dt)
         steps += 1
         # a pair outside the list could now be within reach: rebuild before the next step
         if 2.0 * np.sqrt(max_drift2) + cell_scalars[CELL_STRAIN_SINCE_BUILD] * pair_reach > skin:
             status = STATUS_REBUILD
             break
     return steps, status
+
+
+# where _run_blocks' threads leave word for each other, after the barrier's own counters
+SYNC_STATUS, SYNC_STEPS = N_BARRIER, N_BARRIER + 1
+
+
+@nb.njit(cache=True, error_model="numpy", parallel=True)
+def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, inertia,
+                surface_type, fixity, force, moment, first, second, shear_force, normal_force,
+                sliding, drift, pair_laws, lengths, strain_rate, stress, gravity, hertz,
+                threaded, count_a, count_b, any_servo):
+    """run_steps with a block per thread (no fluid, no walls): one parallel loop for the whole
+    run instead of three a step, each thread its block's phases of the contact pass and its
+    motion, the first thread the rest (the stress, the servo, the cell).  The threads meet at
+    four barriers a step:
+        pairs between blocks | own rows (and gravity) | stress, servo, cell (first thread)
+        | motion | every thread: the drift and the rebuild test, alike.
+    Every number is computed by the same operations in the same order as in run_steps, so
+    the results are those of the serial passes (tests/test_threads.py)."""
+    (bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross, chunk_sums,
+     block_stats, moved) = threaded
+    blocks = bounds.shape[0] - 1
+    dt = numbers[RUN_DT]
+    servo_gain = numbers[RUN_SERVO_GAIN]
+    servo_max_rate = numbers[RUN_SERVO_MAX_RATE]
+    servo_mode = int(numbers[RUN_SERVO_MODE])
+    alpha = numbers[RUN_ALPHA]
+    beta = numbers[RUN_BETA]
+    has_fixity = numbers[RUN_HAS_FIXITY] != 0.0
+    planar = numbers[RUN_PLANAR] != 0.0
+    skin = numbers[RUN_SKIN]
+    pair_reach = numbers[RUN_REACH]
+    overlap_limit = numbers[RUN_OVERLAP_LIMIT]
+    cell_scalars = numbers[RUN_CELL:RUN_CELL + 3]
+    stats = numbers[RUN_STATS:RUN_STATS + N_STATS]
+    servo_values = numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO]
+    servo_active = numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO]
+    kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
+    stress_sum = numbers[RUN_STRESS_SUM:RUN_STRESS_SUM + 9].reshape((3, 3))
+    n = pos.shape[0]
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its
+    # own, another start of the threads)
+    sync = np.empty(N_BARRIER + 2, np.int64)
+    for k in range(N_BARRIER + 2):
+        sync[k] = 0
+    for b in nb.prange(blocks):
+        lead = b == 0
+        lo = bounds[b]
+        hi = bounds[b + 1]
+        count_prev = count_a
+        count_next = count_b
+        since_build = cell_scalars[CELL_STRAIN_SINCE_BUILD]
+        steps = 0
+        status = STATUS_DONE
+        while steps < max_steps:
+            shear_step = cell_scalars[CELL_SHEAR_STEP]
+            cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius,
+                           surface_type, first, second, shear_force, normal_force, sliding,
+                           kn_table, ks_table, mu_table, beta, mass, count_prev, lengths,
+                           shear_step, strain_rate, dt, hertz)
+            barrier(sync, blocks)
+            block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross, pos, vel,
+                       angvel, radius, surface_type, first, second, shear_force, normal_force,
+                       sliding, kn_table, ks_table, mu_table, beta, mass, count_prev,
+                       count_next, lengths, shear_step, strain_rate, dt, force, moment,
+                       chunk_sums, block_stats, hertz)
+            if gravity is not None:      # a block's spheres have all their contacts now
+                for i in range(lo, hi):
+                    force[i, 0] += mass[i] * gravity[0]
+                    force[i, 1] += mass[i] * gravity[1]
+                    force[i, 2] += mass[i] * gravity[2]
+            barrier(sync, blocks)
+            if beta > 0.0:
+                # this step's counts are read: they become the next step's, cleared
+                for i in range(lo, hi):
+                    count_prev[i] = 0
+                count_prev, count_next = count_next, count_prev
+            if lead:
+                for a in range(3):
+                    for c in range(3):
+                        stress_sum[a, c] = 0.0
+                _reduce_stress(chunk_sums, stress_sum)
+                n_c, n_s, worst = block_totals(block_stats)
+                word = _settle_forces(stress_sum, stress, lengths, stats, n_c, n_s, worst,
+                                      overlap_limit, any_servo, strain_rate, servo_values,
+                                      servo_active, servo_gain, servo_max_rate, servo_mode)
+                if word == STATUS_DONE:
+                    word = _deform_cell(lengths, strain_rate, cell_scalars, dt)
+                sync[SYNC_STATUS] = word
+            barrier(sync, blocks)
+            status = sync[SYNC_STATUS]
+            if status != STATUS_DONE:
+                break
+            shear_step = cell_scalars[CELL_SHEAR_STEP]
+            for c in range(lo // CHUNK, (hi + CHUNK - 1) // CHUNK):
+                moved[c, 0], moved[c, 1] = _advance_range(
+                    c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel, angvel, rotation, mass,
+                    inertia, force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift,
+                    planar, lengths, shear_step)
+            barrier(sync, blocks)
+            # every thread reads the same numbers here, so all take the same way out
+            max_drift2 = 0.0
+            kinetic = 0.0
+            for c in range(n_chunks):
+                max_drift2 = max(max_drift2, moved[c, 0])
+                kinetic += moved[c, 1]
+            kinetic *= 0.5
+            if lead:
+                stats[STAT_KINETIC] = kinetic
+            steps += 1
+            if not np.isfinite(kinetic):
+                status = STATUS_NONFINITE
+                break
+            if lead:
+                cell_scalars[CELL_TIME] += dt
+            since_build += _strain_of_step(strain_rate, dt)
+            if 2.0 * np.sqrt(max_drift2) + since_build * pair_reach > skin:
+                status = STATUS_REBUILD
+                break
+        if lead:
+            cell_scalars[CELL_STRAIN_SINCE_BUILD] = since_build
+            sync[SYNC_STEPS] = steps
+            sync[SYNC_STATUS] = status
+    return sync[SYNC_STEPS], sync[SYNC_STATUS]
