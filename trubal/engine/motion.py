@@ -16,9 +16,12 @@ from .periodic import wrap_centre
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, moment, fixity,
-                   has_fixity, alpha, dt, strain_rate, drift, planar, lengths, shear_step):
-    """advance() for spheres lo to hi - 1: (largest squared drift, twice their kinetic energy)."""
+def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, step_per_mass, force,
+                   moment, fixity, has_fixity, alpha, dt, strain_rate, drift, planar, lengths,
+                   shear_step):
+    """advance() for spheres lo to hi - 1: (largest squared drift, twice their kinetic energy).
+    ``step_per_mass``: dt / mass and dt / inertia of each sphere, divided once for a run (two
+    divisions a sphere were a sixth of this loop)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
     gdot = 2.0 * strain_rate[3]
     c1 = 1.0 - 0.5 * alpha * dt
@@ -31,8 +34,8 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, mom
     for i in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
         m = mass[i]
         inert = inertia[i]
-        am = dt / m
-        ai = dt / inert
+        am = step_per_mass[i, 0]
+        ai = step_per_mass[i, 1]
         vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
         wx, wy, wz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
         if not has_fixity:
@@ -85,15 +88,15 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, force, mom
 
 
 @nb.njit(cache=True)
-def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-            alpha, dt, lengths, shear_step, strain_rate, drift, planar):
+def advance(pos, vel, angvel, rotation, mass, inertia, step_per_mass, force, moment, fixity,
+            has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift, planar):
     """Update velocities and positions, the centres wrapped into the cell of widths
     ``lengths`` and shear step ``shear_step`` (the cell after this step); return the largest
     squared drift since the list build and the kinetic energy of the new (half-step)
     velocities relative to the strain field."""
     worst, kinetic = _advance_range(0, pos.shape[0], pos, vel, angvel, rotation, mass, inertia,
-                                    force, moment, fixity, has_fixity, alpha, dt, strain_rate,
-                                    drift, planar, lengths, shear_step)
+                                    step_per_mass, force, moment, fixity, has_fixity, alpha, dt,
+                                    strain_rate, drift, planar, lengths, shear_step)
     return worst, 0.5 * kinetic
 
 
@@ -105,9 +108,9 @@ def advance(pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, ha
 
 
 @nb.njit(cache=True, parallel=True)
-def advance_blocks(bounds, parts, pos, vel, angvel, rotation, mass, inertia, force, moment,
-                   fixity, has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift,
-                   planar):
+def advance_blocks(bounds, parts, pos, vel, angvel, rotation, mass, inertia, step_per_mass,
+                   force, moment, fixity, has_fixity, alpha, dt, lengths, shear_step,
+                   strain_rate, drift, planar):
     """advance() over the blocks ``bounds`` (contact.block_bounds, on multiples of CHUNK) in
     parallel, with the serial positions and velocities for any blocks; ``parts``: scratch of
     (number of CHUNKs, 2).  (Allocated by the caller: an np.zeros in this function would be a
@@ -118,8 +121,8 @@ def advance_blocks(bounds, parts, pos, vel, angvel, rotation, mass, inertia, for
         for c in range(bounds[b] // CHUNK, (bounds[b + 1] + CHUNK - 1) // CHUNK):
             parts[c, 0], parts[c, 1] = _advance_range(
                 c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel, angvel, rotation, mass, inertia,
-                force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift, planar,
-                lengths, shear_step)
+                step_per_mass, force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift,
+                planar, lengths, shear_step)
     worst = 0.0
     kinetic = 0.0
     for c in range((n + CHUNK - 1) // CHUNK):

@@ -80,10 +80,22 @@ def _thread_count():
     return numba.get_num_threads()
 
 
+# numba threading layers that give every part of a parallel loop a thread of its own at once
+# (TBB may queue two parts on one thread, which barriers between the parts would never let
+# finish)
+_CONCURRENT_LAYERS = ("omp", "workqueue")
+
+
 def _threads_now():
-    """The threads numba starts now: the step loop runs its blocks as one parallel loop only
-    with a thread for each (a test may ask _thread_count for more blocks than that)."""
-    return numba.get_num_threads()
+    """The threads numba starts now, each running its part of a parallel loop at the same
+    time as the others (0 when not known): the step loop runs its blocks as one parallel loop
+    with barriers only with a thread for each (a test may ask _thread_count for more blocks
+    than that)."""
+    try:
+        layer = numba.threading_layer()
+    except ValueError:       # no parallel loop has run yet: the next chunk will know
+        return 0
+    return numba.get_num_threads() if layer in _CONCURRENT_LAYERS else 0
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 # Verlet skin, of the smallest radius.  A pure cost setting (every pair in range is listed
@@ -124,8 +136,8 @@ class _Plan:
     when nothing has touched the scene in between (cycle's ``resume``)."""
     __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "pair_laws", "hertz_on",
                  "held", "gravity", "lubrication", "hertz", "sorting", "scalars", "skin", "reach",
-                 "fixity", "walls", "has_fixity", "threaded", "alpha", "beta", "stats", "args",
-                 "entry", "synced", "has_zero", "watch")
+                 "fixity", "walls", "has_fixity", "step_per_mass", "threaded", "alpha", "beta",
+                 "stats", "args", "entry", "synced", "has_zero", "watch")
 
     def __init__(self):
         self.at = None
@@ -1033,6 +1045,8 @@ class Simulation:
                 w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
                 plan.fixity, plan.has_fixity = fixed, bool(np.any(fixed))
                 plan.walls = (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params)
+            # (the same divisions motion made: the same bits)
+            plan.step_per_mass = np.stack((plan.dt / s.mass, plan.dt / s.inertia), axis=1)
         # a block per thread: any number of blocks gives the same bits (and asking numba for
         # its thread count costs microseconds: small scenes do not ask)
         plan.threaded = None if s.count < THREADED_FROM else \
@@ -1047,8 +1061,8 @@ class Simulation:
             plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT)
         plan.args = (
             plan.numbers, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
-            s.mass, s.inertia, s.surface_type, plan.fixity, s.force, s.moment,
-            c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
+            s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity, s.force,
+            s.moment, c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
             plan.pair_laws, cell.lengths, cell.strain_rate, sc.stress, plan.gravity,
             plan.lubrication, plan.hertz, plan.walls, plan.threaded)
         plan.entry = _step_entry(plan.args, False)

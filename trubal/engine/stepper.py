@@ -117,7 +117,8 @@ def _strain_of_step(strain_rate, dt):
 
 @nb.njit(cache=True)
 def run_steps(max_steps, numbers,
-              pos, vel, angvel, rotation, radius, mass, inertia, surface_type, fixity, force, moment,
+              pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type,
+              fixity, force, moment,
               first, second, shear_force, normal_force, sliding, drift,
               pair_laws, lengths, strain_rate, stress, gravity, lubrication, hertz=None,
               walls=None, threaded=None):
@@ -172,7 +173,8 @@ def run_steps(max_steps, numbers,
         blocks = threaded[0].shape[0] - 1
         if blocks > 1 and blocks == numbers[RUN_THREADS]:
             return _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass,
-                               inertia, surface_type, fixity, force, moment, first, second,
+                               inertia, step_per_mass, surface_type, fixity, force, moment,
+                               first, second,
                                shear_force, normal_force, sliding, drift, pair_laws, lengths,
                                strain_rate, stress, gravity, hertz, threaded, count_prev,
                                count_next, any_servo)
@@ -257,14 +259,14 @@ def run_steps(max_steps, numbers,
         shear_step = cell_scalars[CELL_SHEAR_STEP]
         if threaded is None:
             max_drift2, stats[STAT_KINETIC] = advance(
-                pos, vel, angvel, rotation, mass, inertia, force, moment, fixity, has_fixity,
-                alpha, dt, lengths, shear_step, strain_rate, drift, planar)
+                pos, vel, angvel, rotation, mass, inertia, step_per_mass, force, moment, fixity,
+                has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift, planar)
         else:
             # (over the contact pass's blocks, threaded[9] its scratch)
             max_drift2, stats[STAT_KINETIC] = advance_blocks(
-                threaded[0], threaded[9], pos, vel, angvel, rotation, mass, inertia, force,
-                moment, fixity, has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift,
-                planar)
+                threaded[0], threaded[9], pos, vel, angvel, rotation, mass, inertia,
+                step_per_mass, force, moment, fixity, has_fixity, alpha, dt, lengths,
+                shear_step, strain_rate, drift, planar)
         # a velocity gone non-finite shows in the kinetic energy even where no listed pair
         # (and so no stress) would see it
         if not np.isfinite(stats[STAT_KINETIC]):
@@ -287,7 +289,8 @@ SYNC_STATUS, SYNC_STEPS = N_BARRIER, N_BARRIER + 1
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, inertia,
-                surface_type, fixity, force, moment, first, second, shear_force, normal_force,
+                step_per_mass, surface_type, fixity, force, moment, first, second, shear_force,
+                normal_force,
                 sliding, drift, pair_laws, lengths, strain_rate, stress, gravity, hertz,
                 threaded, count_a, count_b, any_servo):
     """run_steps with a block per thread (no fluid, no walls): one parallel loop for the whole
@@ -377,8 +380,8 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
             for c in range(lo // CHUNK, (hi + CHUNK - 1) // CHUNK):
                 moved[c, 0], moved[c, 1] = _advance_range(
                     c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel, angvel, rotation, mass,
-                    inertia, force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift,
-                    planar, lengths, shear_step)
+                    inertia, step_per_mass, force, moment, fixity, has_fixity, alpha, dt,
+                    strain_rate, drift, planar, lengths, shear_step)
             barrier(sync, blocks)
             # every thread reads the same numbers here, so all take the same way out
             max_drift2 = 0.0
