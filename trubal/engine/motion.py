@@ -38,26 +38,19 @@ def _advance_range(lo, hi, pos, vel, angvel, rotation, mass, inertia, step_per_m
         ai = step_per_mass[i, 1]
         vx, vy, vz = vel[i, 0], vel[i, 1], vel[i, 2]
         wx, wy, wz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
-        if not has_fixity:
+        # (a held component keeps its velocity; has_fixity is the same for every sphere)
+        if not (has_fixity and fixity[i, 0]):
             vx = (vx * c1 + force[i, 0] * am) * c2
+        if not (has_fixity and fixity[i, 1]):
             vy = (vy * c1 + force[i, 1] * am) * c2
+        if not (has_fixity and fixity[i, 2]):
             vz = (vz * c1 + force[i, 2] * am) * c2
+        if not (has_fixity and fixity[i, 3]):
             wx = (wx * c1 + moment[i, 0] * ai) * c2
+        if not (has_fixity and fixity[i, 4]):
             wy = (wy * c1 + moment[i, 1] * ai) * c2
+        if not (has_fixity and fixity[i, 5]):
             wz = (wz * c1 + moment[i, 2] * ai) * c2
-        else:
-            if not fixity[i, 0]:
-                vx = (vx * c1 + force[i, 0] * am) * c2
-            if not fixity[i, 1]:
-                vy = (vy * c1 + force[i, 1] * am) * c2
-            if not fixity[i, 2]:
-                vz = (vz * c1 + force[i, 2] * am) * c2
-            if not fixity[i, 3]:
-                wx = (wx * c1 + moment[i, 0] * ai) * c2
-            if not fixity[i, 4]:
-                wy = (wy * c1 + moment[i, 1] * ai) * c2
-            if not fixity[i, 5]:
-                wz = (wz * c1 + moment[i, 2] * ai) * c2
         if planar:
             vz = 0.0
             wx = 0.0

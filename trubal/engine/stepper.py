@@ -63,6 +63,25 @@ N_RUN = RUN_STRESS_SUM + 9
 
 
 @nb.njit(cache=True)
+def _run_settings(numbers):
+    """The run's settings (RUN_* above), flags as booleans."""
+    return (numbers[RUN_DT], numbers[RUN_SERVO_GAIN], numbers[RUN_SERVO_MAX_RATE],
+            int(numbers[RUN_SERVO_MODE]), numbers[RUN_ALPHA], numbers[RUN_BETA],
+            numbers[RUN_HAS_FIXITY] != 0.0, numbers[RUN_PLANAR] != 0.0, numbers[RUN_SKIN],
+            numbers[RUN_REACH], numbers[RUN_OVERLAP_LIMIT])
+
+
+@nb.njit(cache=True)
+def _run_views(numbers):
+    """Views of the run's numbers that the loop writes: the cell's scalars (CELL_*), the
+    stats (STAT_*), the servo's targets and switches, and the step's stress sum (3 x 3)."""
+    return (numbers[RUN_CELL:RUN_CELL + 3], numbers[RUN_STATS:RUN_STATS + N_STATS],
+            numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO],
+            numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO],
+            numbers[RUN_STRESS_SUM:RUN_STRESS_SUM + 9].reshape((3, 3)))
+
+
+@nb.njit(cache=True)
 def _settle_forces(stress_sum, stress, lengths, stats, n_c, n_s, worst, overlap_limit,
                    any_servo, strain_rate, servo_values, servo_active, servo_gain,
                    servo_max_rate, servo_mode):
@@ -134,23 +153,10 @@ def run_steps(max_steps, numbers,
     cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks and motion's
     scratch (motion.advance_blocks), motion then over the same blocks (the same bits as the
     serial passes for any number of blocks)."""
-    dt = numbers[RUN_DT]
-    servo_gain = numbers[RUN_SERVO_GAIN]
-    servo_max_rate = numbers[RUN_SERVO_MAX_RATE]
-    servo_mode = int(numbers[RUN_SERVO_MODE])
-    alpha = numbers[RUN_ALPHA]
-    beta = numbers[RUN_BETA]
-    has_fixity = numbers[RUN_HAS_FIXITY] != 0.0
-    planar = numbers[RUN_PLANAR] != 0.0
-    skin = numbers[RUN_SKIN]
-    pair_reach = numbers[RUN_REACH]
-    overlap_limit = numbers[RUN_OVERLAP_LIMIT]
-    cell_scalars = numbers[RUN_CELL:RUN_CELL + 3]
-    stats = numbers[RUN_STATS:RUN_STATS + N_STATS]
-    servo_values = numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO]
-    servo_active = numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO]
+    (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, has_fixity, planar, skin,
+     pair_reach, overlap_limit) = _run_settings(numbers)
+    cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
     kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
-    stress_sum = numbers[RUN_STRESS_SUM:RUN_STRESS_SUM + 9].reshape((3, 3))
     any_servo = False
     for k in range(servo_active.shape[0]):
         if servo_active[k]:
@@ -304,23 +310,10 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
     (bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross, chunk_sums,
      block_stats, moved) = threaded
     blocks = bounds.shape[0] - 1
-    dt = numbers[RUN_DT]
-    servo_gain = numbers[RUN_SERVO_GAIN]
-    servo_max_rate = numbers[RUN_SERVO_MAX_RATE]
-    servo_mode = int(numbers[RUN_SERVO_MODE])
-    alpha = numbers[RUN_ALPHA]
-    beta = numbers[RUN_BETA]
-    has_fixity = numbers[RUN_HAS_FIXITY] != 0.0
-    planar = numbers[RUN_PLANAR] != 0.0
-    skin = numbers[RUN_SKIN]
-    pair_reach = numbers[RUN_REACH]
-    overlap_limit = numbers[RUN_OVERLAP_LIMIT]
-    cell_scalars = numbers[RUN_CELL:RUN_CELL + 3]
-    stats = numbers[RUN_STATS:RUN_STATS + N_STATS]
-    servo_values = numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO]
-    servo_active = numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO]
+    (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, has_fixity, planar, skin,
+     pair_reach, overlap_limit) = _run_settings(numbers)
+    cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
     kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
-    stress_sum = numbers[RUN_STRESS_SUM:RUN_STRESS_SUM + 9].reshape((3, 3))
     n = pos.shape[0]
     n_chunks = (n + CHUNK - 1) // CHUNK
     # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its

@@ -20,57 +20,51 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 
-def _int64_vector(arr):
-    return isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1
+def _fits(arr, index, *value):
+    """An int64 vector, an integer index (and an integer value)."""
+    return (isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1
+            and isinstance(index, types.Integer)
+            and all(isinstance(v, types.Integer) for v in value))
 
 
-def _element(context, builder, arr_type, arr, index_type, index):
-    array = context.make_array(arr_type)(context, builder, arr)
-    i = context.cast(builder, index, index_type, types.intp)
-    return cgutils.get_item_pointer(context, builder, arr_type, array, [i], wraparound=False,
-                                    boundscheck=False)
+def _element(context, builder, sig, args):
+    """Pointer to arr[index] and, when given, the value as int64."""
+    arr_type, index_type = sig.args[0], sig.args[1]
+    array = context.make_array(arr_type)(context, builder, args[0])
+    i = context.cast(builder, args[1], index_type, types.intp)
+    ptr = cgutils.get_item_pointer(context, builder, arr_type, array, [i], wraparound=False,
+                                   boundscheck=False)
+    value = context.cast(builder, args[2], sig.args[2], types.int64) if len(args) > 2 else None
+    return ptr, value
 
 
 @intrinsic
 def atomic_add(typingctx, arr, index, value):
     """arr[index] += value at once for all threads (int64 vector); returns the old value."""
-    if not _int64_vector(arr) or not isinstance(index, types.Integer) \
-            or not isinstance(value, types.Integer):
-        return None
-
     def codegen(context, builder, sig, args):
-        ptr = _element(context, builder, sig.args[0], args[0], sig.args[1], args[1])
-        v = context.cast(builder, args[2], sig.args[2], types.int64)
+        ptr, v = _element(context, builder, sig, args)
         return builder.atomic_rmw("add", ptr, v, "seq_cst")
-    return types.int64(arr, index, value), codegen
+    return (types.int64(arr, index, value), codegen) if _fits(arr, index, value) else None
 
 
 @intrinsic
 def atomic_load(typingctx, arr, index):
     """arr[index] as last published by any thread (acquire: later reads see what the
     publisher wrote before it)."""
-    if not _int64_vector(arr) or not isinstance(index, types.Integer):
-        return None
-
     def codegen(context, builder, sig, args):
-        ptr = _element(context, builder, sig.args[0], args[0], sig.args[1], args[1])
+        ptr, _ = _element(context, builder, sig, args)
         return builder.load_atomic(ptr, "acquire", 8)
-    return types.int64(arr, index), codegen
+    return (types.int64(arr, index), codegen) if _fits(arr, index) else None
 
 
 @intrinsic
 def atomic_store(typingctx, arr, index, value):
     """arr[index] = value, published with everything this thread wrote before (release)."""
-    if not _int64_vector(arr) or not isinstance(index, types.Integer) \
-            or not isinstance(value, types.Integer):
-        return None
-
     def codegen(context, builder, sig, args):
-        ptr = _element(context, builder, sig.args[0], args[0], sig.args[1], args[1])
-        v = context.cast(builder, args[2], sig.args[2], types.int64)
+        ptr, v = _element(context, builder, sig, args)
         builder.store_atomic(v, ptr, "release", 8)
         return context.get_dummy_value()
-    return types.void(arr, index, value), codegen
+    return (types.void(arr, index, value), codegen) if _fits(arr, index, value) else None
 
 
 @intrinsic
