@@ -180,10 +180,9 @@ def run_steps(max_steps, numbers,
         if blocks > 1 and blocks == numbers[RUN_THREADS]:
             return _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass,
                                inertia, step_per_mass, surface_type, fixity, force, moment,
-                               first, second,
-                               shear_force, normal_force, sliding, drift, pair_laws, lengths,
-                               strain_rate, stress, gravity, hertz, threaded, count_prev,
-                               count_next, any_servo)
+                               first, second, shear_force, normal_force, sliding, drift,
+                               pair_laws, lengths, strain_rate, stress, gravity, hertz,
+                               threaded, count_prev, count_next, any_servo)
     if lubrication is not None:
         # per-pair results of phase 1 (the list does not change within this call); a dry
         # scene's kernel has none of this (numba drops a branch on an argument that is None)
@@ -296,9 +295,8 @@ SYNC_STATUS, SYNC_STEPS = N_BARRIER, N_BARRIER + 1
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, inertia,
                 step_per_mass, surface_type, fixity, force, moment, first, second, shear_force,
-                normal_force,
-                sliding, drift, pair_laws, lengths, strain_rate, stress, gravity, hertz,
-                threaded, count_a, count_b, any_servo):
+                normal_force, sliding, drift, pair_laws, lengths, strain_rate, stress, gravity,
+                hertz, threaded, count_a, count_b, any_servo):
     """run_steps with a block per thread (no fluid, no walls): one parallel loop for the whole
     run instead of three a step, each thread its block's phases of the contact pass and its
     motion, the first thread the rest (the stress, the servo, the cell).  The threads meet at
@@ -343,10 +341,7 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
                        count_next, lengths, shear_step, strain_rate, dt, force, moment,
                        chunk_sums, block_stats, hertz)
             if gravity is not None:      # a block's spheres have all their contacts now
-                for i in range(lo, hi):
-                    force[i, 0] += mass[i] * gravity[0]
-                    force[i, 1] += mass[i] * gravity[1]
-                    force[i, 2] += mass[i] * gravity[2]
+                add_gravity(force, mass, gravity, lo, hi)
             barrier(sync, blocks)
             if beta > 0.0:
                 # this step's counts are read: they become the next step's, cleared
