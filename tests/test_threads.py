@@ -159,6 +159,31 @@ def test_one_parallel_loop_per_run_gives_the_bits_of_one_per_phase(scene, monkey
     assert serial.scene.cell.strain_rate[0] != 0.0          # the servo acted
 
 
+@two_threads
+def test_no_single_loop_where_openmp_may_start_fewer_threads(scene, monkeypatch):
+    """Barriers need every block's thread running at once: told to adapt its team
+    (OMP_DYNAMIC) or capped below the blocks (OMP_THREAD_LIMIT), OpenMP might not start them
+    all, so the step loop keeps a parallel loop per phase."""
+    run(scene, 2, steps=1)              # a parallel loop has run: numba knows its layer
+    if numba.threading_layer() != "omp":
+        pytest.skip("OpenMP's settings only")
+    old = numba.get_num_threads()
+    numba.set_num_threads(2)
+    try:
+        monkeypatch.delenv("OMP_DYNAMIC", raising=False)
+        monkeypatch.delenv("OMP_THREAD_LIMIT", raising=False)
+        assert simmod._threads_now() == 2
+        monkeypatch.setenv("OMP_DYNAMIC", "TRUE")
+        assert simmod._threads_now() == 0
+        monkeypatch.setenv("OMP_DYNAMIC", "false")
+        monkeypatch.setenv("OMP_THREAD_LIMIT", "1")
+        assert simmod._threads_now() == 0
+        monkeypatch.setenv("OMP_THREAD_LIMIT", "8")
+        assert simmod._threads_now() == 2
+    finally:
+        numba.set_num_threads(old)
+
+
 def _overflowing(sim):
     # a velocity whose kinetic energy overflows: seen only after motion
     sim.scene.spheres.velocity[17] = (1e308, 1e308, 0.0)

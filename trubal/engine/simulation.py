@@ -7,6 +7,7 @@ the scene as it was.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numba
@@ -95,7 +96,18 @@ def _threads_now():
         layer = numba.threading_layer()
     except ValueError:       # no parallel loop has run yet: the next chunk will know
         return 0
-    return numba.get_num_threads() if layer in _CONCURRENT_LAYERS else 0
+    threads = numba.get_num_threads()
+    if layer not in _CONCURRENT_LAYERS:
+        return 0
+    if layer == "omp":
+        # OpenMP may start fewer threads than asked for when told to adapt (OMP_DYNAMIC) or
+        # capped (OMP_THREAD_LIMIT): then not every part would have a thread of its own
+        if os.environ.get("OMP_DYNAMIC", "").strip().lower() in ("true", "1", "yes"):
+            return 0
+        limit = os.environ.get("OMP_THREAD_LIMIT", "").strip()
+        if limit and (not limit.isdigit() or int(limit) < threads):
+            return 0
+    return threads
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
 OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 # Verlet skin, of the smallest radius.  A pure cost setting (every pair in range is listed
