@@ -116,9 +116,15 @@ def advance_blocks(bounds, parts, pos, vel, angvel, rotation, mass, inertia, ste
                 c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel, angvel, rotation, mass, inertia,
                 step_per_mass, force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift,
                 planar, lengths, shear_step)
+    return chunk_totals(parts)
+
+
+@nb.njit(cache=True)
+def chunk_totals(parts):
+    """The chunks' (largest squared drift, kinetic energy), added in chunk order."""
     worst = 0.0
     kinetic = 0.0
-    for c in range((n + CHUNK - 1) // CHUNK):
+    for c in range(parts.shape[0]):
         worst = max(worst, parts[c, 0])
         kinetic += parts[c, 1]
     return worst, 0.5 * kinetic

@@ -96,9 +96,9 @@ def _threads_now():
         layer = numba.threading_layer()
     except ValueError:       # no parallel loop has run yet: the next chunk will know
         return 0
-    threads = numba.get_num_threads()
     if layer not in _CONCURRENT_LAYERS:
         return 0
+    threads = numba.get_num_threads()
     if layer == "omp":
         # OpenMP may start fewer threads than asked for when told to adapt (OMP_DYNAMIC) or
         # capped (OMP_THREAD_LIMIT): then not every part would have a thread of its own

@@ -20,7 +20,7 @@ from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
                       contact_pass_blocks, cross_contacts)
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
-from .motion import CHUNK, _advance_range, advance, advance_blocks
+from .motion import CHUNK, _advance_range, advance, advance_blocks, chunk_totals
 from .servo import SERVO_NAMES, servo_update
 from .sync import N_BARRIER, barrier
 from .walls import wall_update
@@ -313,7 +313,6 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
     kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
     n = pos.shape[0]
-    n_chunks = (n + CHUNK - 1) // CHUNK
     # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its
     # own, another start of the threads)
     sync = np.empty(N_BARRIER + 2, np.int64)
@@ -372,12 +371,7 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
                     strain_rate, drift, planar, lengths, shear_step)
             barrier(sync, blocks)
             # every thread reads the same numbers here, so all take the same way out
-            max_drift2 = 0.0
-            kinetic = 0.0
-            for c in range(n_chunks):
-                max_drift2 = max(max_drift2, moved[c, 0])
-                kinetic += moved[c, 1]
-            kinetic *= 0.5
+            max_drift2, kinetic = chunk_totals(moved)
             if lead:
                 stats[STAT_KINETIC] = kinetic
             steps += 1
