@@ -107,6 +107,18 @@ def _unique_prefix(name: str, names) -> str:
     return name.lower()
 
 
+def shortest_form(name: str, names) -> str:
+    """The shortest leading part of ``name`` that resolve() takes to ``name`` among ``names``
+    (longer than the manual's capitals where another name shares them: Start/Stop)."""
+    for k in range(1, len(name) + 1):
+        try:
+            if resolve(name[:k], names, "name") == name:
+                return name[:k]
+        except InputError:
+            pass
+    return name
+
+
 _RESOLVED = {}
 
 
