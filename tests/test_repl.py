@@ -87,7 +87,8 @@ def test_piped_session(tmp_path):
     p = subprocess.run([TRUBAL], input="\n".join(lines) + "\n", capture_output=True,
                        text=True, cwd=tmp_path, timeout=120)
     assert p.returncode == 2, p.stderr                 # a line failed
-    assert "# VTK" in p.stdout
+    assert "Writes the spheres, the contact network" in p.stdout   # help vtk, rendered
+    assert "```" not in p.stdout
     assert "generated 30 spheres" in p.stdout
     assert "cycle 100 " in p.stdout                    # Stop ended the deck, not the session
     assert "'bogus' is not a command" in p.stderr

@@ -73,9 +73,22 @@ def run(decks, strict, quiet, history_every, output_dir, assignments, vtk_every)
 @main.command("help")
 @click.argument("word", required=False, default="")
 def help_cmd(word):
-    """Show the command list, or the page of one command."""
-    from .help import help_text
-    click.echo(help_text(word))
+    """Show the command list, or the page of one command (on a terminal, a page longer than
+    the screen goes through the pager: $PAGER, or less).
+
+    Exit status: 0 shown, 1 the page is not installed, 2 the word is no command or is
+    ambiguous."""
+    from .help import MissingPage, help_text, show
+    from .language.syntax import InputError
+    try:
+        text = help_text(word)
+    except InputError as e:
+        click.echo(e.format(), err=True)
+        sys.exit(2)
+    except MissingPage as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(1)
+    show(text, sys.stdout, markdown=bool(word))
 
 
 def _register():

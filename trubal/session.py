@@ -550,8 +550,15 @@ class Session:
                  + ", ".join(files))
 
     def do_help(self, c):
-        from .help import help_text
-        self.say(help_text(c.args["word"]))
+        from .help import MissingPage, help_text, plain, show
+        word = c.args["word"]
+        try:
+            text = help_text(word, c.tokens[0] if c.tokens else None)
+        except MissingPage as e:
+            raise SessionError(str(e), "reinstall trubal") from None
+        show(text, self.out, markdown=bool(word))
+        if self.log_fh and self.log_all:
+            self.log_fh.write((plain(text) if word else text) + "\n")
 
     # ----- trubal's own: VTK output and CALL ------------------------------------------------
     def _progress_hook(self, name, *args):
