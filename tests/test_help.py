@@ -187,6 +187,22 @@ def test_short_page_on_a_terminal_is_printed_styled(tmp_path):
     assert "```" not in text
 
 
+def test_help_in_a_deck_run_on_a_terminal_never_opens_the_pager(tmp_path):
+    deck = tmp_path / "helpme.dat"
+    deck.write_text("help cycle\n")
+    pager = tmp_path / "pager.sh"
+    pager.write_text("#!/bin/sh\necho PAGER-RAN\ncat\n")
+    pager.chmod(0o755)
+    env = dict(os.environ, PAGER=str(pager), TERM="xterm", COLUMNS="100", LINES="20")
+    child = pexpect.spawn(TRUBAL, ["run", str(deck)], cwd=str(tmp_path), env=env,
+                          encoding="utf-8", dimensions=(20, 100), timeout=60)
+    text = child.read()
+    child.close()
+    assert child.exitstatus == 0
+    assert "Runs calculation steps" in text
+    assert "PAGER-RAN" not in text
+
+
 def test_page_to_an_ascii_stream_replaces_what_it_cannot_hold():
     raw = io.BytesIO()
     out = io.TextIOWrapper(raw, encoding="ascii")

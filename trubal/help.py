@@ -108,9 +108,10 @@ def plain(page: str, width: int = 80, file=None) -> str:
     return "\n".join(line.rstrip() for line in render(page, console).splitlines())
 
 
-def show(text: str, out=None, markdown: bool = True) -> None:
+def show(text: str, out=None, markdown: bool = True, pager: bool = True) -> None:
     """Print the list or a page to ``out``.  Not a terminal (pipe, file, test): plain text.
-    A terminal: styled, and through the pager when the page is longer than the screen."""
+    A terminal: styled, and through the pager when the page is longer than the screen and
+    ``pager`` allows it (a deck run by `trubal run` never stops in a pager)."""
     out = out or sys.stdout
     if not markdown:
         print(text, file=out)
@@ -121,7 +122,7 @@ def show(text: str, out=None, markdown: bool = True) -> None:
     from rich.console import Console
     console = Console(file=out, force_terminal=True, highlight=False)
     rendered = render(text, console)
-    if out is sys.stdout and rendered.count("\n") >= console.height - 1:
+    if pager and out is sys.stdout and rendered.count("\n") >= console.height - 1:
         import click
         out.flush()
         click.echo_via_pager(rendered.rstrip("\n"))

@@ -28,7 +28,7 @@ import sys
 from .engine.simulation import EngineError
 from .language.commands import BY_NAME, NAMES, SPECS, parse_line
 from .language.syntax import InputError, matches, resolve, tokenize
-from .session import Session, SessionError, StopSession
+from .session import Options, Session, SessionError, StopSession
 
 PROMPT = "trubal> "
 # what may come before a problem exists
@@ -268,7 +268,8 @@ def _interactive() -> int:
     from .progress import CycleProgress
 
     stop = _Interrupt()
-    session = Session(interrupt=stop, progress=CycleProgress())
+    session = Session(options=Options(interactive=True), interrupt=stop,
+                      progress=CycleProgress())
     try:
         history = FileHistory(history_path())
     except OSError:

@@ -62,6 +62,7 @@ class Options:
     history_every: int = 50      # cycles between regular history rows
     workdir: str = "."
     vtk_every: int = 0           # `trubal run --vtk-every N`: a VTK series every N cycles
+    interactive: bool = False    # the REPL: a long help page may open the pager
 
 
 class Session:
@@ -556,7 +557,7 @@ class Session:
             text = help_text(word, c.tokens[0] if c.tokens else None)
         except MissingPage as e:
             raise SessionError(str(e), "reinstall trubal") from None
-        show(text, self.out, markdown=bool(word))
+        show(text, self.out, markdown=bool(word), pager=self.options.interactive)
         if self.log_fh and self.log_all:
             self.log_fh.write((plain(text) if word else text) + "\n")
 
