@@ -310,3 +310,270 @@ def test_viscosity_grid_huge(workdir):
     with pytest.raises(DOCUMENTED, match="grid must be a whole number from 2 to 400"):
         s.execute("vis 1 grid 1e12")
     s.execute("c 5")
+
+
+# ---- every numeric position of every command, and every prefix of every command word -----
+# (issue 19: huge, tiny, negative, zero and non-finite values; a word shorter than a command's
+# shortest form.)  Systematic, not random: each case runs on a small live problem and must
+# give a result or a documented exception, and leave the problem usable.
+
+EXTREMES = ["1e300", "-1e300", "1e19", "-1e19", str(2 ** 63), str(2 ** 63 - 1), "1e-300",
+            "5e-324", "-5e-324", "-1", "-0", "0", "inf", "-inf", "nan", "1e999"]
+
+# a value each parameter accepts on the problem SETUP makes (by parameter name)
+GOOD = {"xmax": "40", "ymax": "40", "zmax": "40", "nbox": "27", "nball": "12", "nwall": "0",
+        "r": "4", "isize": "1", "d": "1000", "akn": "1e8", "aks": "1e8", "amu": "0.3",
+        "isurf": "1", "jsurf": "1", "frac": "0.1", "freq": "0", "imass": "0", "istiff": "0",
+        "f": "0.2", "ed11": "0", "ed22": "0", "ed33": "-1e-4", "ed12": "0", "ed23": "0",
+        "ed31": "0", "g": "1e-8", "edmax": "1e-3", "x": "20", "y": "20", "z": "20",
+        "ix": "0", "iy": "0", "iz": "0", "irx": "0", "iry": "0", "irz": "0", "iadd": "all",
+        "gx": "0", "gy": "0", "gz": "0", "gmod": "1e9", "poiss": "0.3", "k": "1",
+        "x1": "0", "x2": "40", "y1": "0", "y2": "40", "z1": "0", "z2": "40", "eta": "0.001",
+        "file": "sys.out"}
+# per command, where the name alone is not enough: values, and lines that must come before
+GOOD_BY_COMMAND = {"Cycle": {"n": "1"}, "Mode": {"n": "0"}, "GENerate": {"n": "1"},
+                   "Rset": {"r": "1"}, "Iset": {"iadd": "1"}, "HERTZ": {"isize": "1"}}
+CHOICE = {"Log": "off", "PRObe": "e11", "WALL": "pos"}
+WALL_BASE = {"Pos": ["10", "30"], "Gain": ["1e-9"], "Nstress": ["-1e5"], "Vel": ["1"],
+             "Xvel": ["0", "0"]}
+SKIP = {"Start", "Restart", "SAve", "New", "Stop", "HELP", "CALL", "Plot", "PRint"}
+
+# cases that crash in parts of trubal another branch is fixing; the lead removes these marks
+# after merging it
+_BOXES = "issue 19 item 2, being fixed on branch i19-store"
+ELSEWHERE = {f"start {' '.join(v)}": _BOXES for v in (["1e300", "40", "40"], ["40", "1e300", "40"],
+                                                       ["40", "40", "1e300"])}
+ELSEWHERE = {k + " 27 12 0": v for k, v in ELSEWHERE.items()}
+
+
+def _forms(spec):
+    """(command word, spec, lead words) for a command and its alternative form."""
+    yield spec.name.lower(), spec, []
+    if spec.alternative is not None:
+        yield spec.name.lower(), spec.alternative, [spec.alternative.lead.lower()]
+
+
+def _good(spec, prm):
+    return GOOD_BY_COMMAND.get(spec.name, {}).get(prm.name, GOOD.get(prm.name, "1"))
+
+
+def _numeric(spec, prm):
+    # (Fix's last word is a sphere number or All)
+    return prm.kind in ("real", "int") or (spec.name, prm.name) == ("Fix", "iadd")
+
+
+def numeric_cases():
+    """(case id, lines before, the line) for every numeric position of every command."""
+    cases = []
+    for top in SPECS:
+        for word, spec, lead in _forms(top):
+            if top.name in SKIP and top.name != "Start":
+                continue
+            choices = [None]
+            if spec.name == "WALL":
+                choices = list(WALL_BASE)
+            elif spec.choice:
+                choices = [CHOICE[spec.name]]
+            for choice in choices:
+                if spec.name == "WALL":
+                    values = list(WALL_BASE[choice])
+                    before = [] if choice == "Pos" else ["wall pos 10 30"]
+                    slots = list(range(len(values)))
+                    head = [word, choice.lower()]
+                else:
+                    values = [_good(spec, p) for p in spec.params]
+                    before = []
+                    slots = [i for i, p in enumerate(spec.params) if _numeric(spec, p)]
+                    head = [word] + lead + ([choice] if choice else [])
+                for i in slots:
+                    for v in EXTREMES:
+                        line = " ".join(head + values[:i] + [v] + values[i + 1:])
+                        cases.append((f"{line}", before, line))
+                numeric_kw = [k for k, p in spec.keywords.items() if p.kind in ("real", "int")]
+                for k in numeric_kw:
+                    for v in EXTREMES:
+                        line = " ".join(head + values + [k.lower(), v])
+                        cases.append((line, before, line))
+    return cases
+
+
+NUMERIC = numeric_cases()
+
+
+def _live(workdir, fresh=False):
+    """A session on SETUP's problem whose Cycles stop at their first chunk boundary (so an
+    enormous count that is accepted costs 50 steps)."""
+    s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=workdir),
+                interrupt=lambda: True)
+    if not fresh:
+        for line in SETUP:
+            s.execute(line)
+    return s
+
+
+def _still_usable(s, refused):
+    """After a case: PRint works; Cycle works where the case was refused (the problem is as
+    SETUP left it), and gives at most a documented error where it was accepted."""
+    if s.sim is None:
+        return
+    s.execute("pr i")
+    if refused:
+        s.execute("c 1")
+    else:
+        try:
+            s.execute("c 1")
+        except DOCUMENTED:
+            pass
+        s.execute("pr i")
+
+
+def _run_case(s, before, line):
+    for b in before:
+        s.execute(b)
+    try:
+        s.execute(line)
+    except StopSession:
+        return False
+    except DOCUMENTED as e:
+        text = e.format("deck.dat:1") if hasattr(e, "format") else str(e)
+        assert text and "Traceback" not in text
+        return True
+    return False
+
+
+def _mark(case_id):
+    reason = ELSEWHERE.get(case_id)
+    return [pytest.mark.xfail(strict=False, reason=reason)] if reason else []
+
+
+START_CASES = [c for c in NUMERIC if c[2].startswith("start ")]
+LIVE_CASES = [c for c in NUMERIC if not c[2].startswith("start ")]
+
+
+def test_every_numeric_position_is_tried():
+    """The table above covers every real and int parameter and keyword of every command."""
+    tried = {line.split()[0] for _, _, line in NUMERIC}
+    want = {s.name.lower() for s in SPECS if s.name not in SKIP or s.name == "Start"}
+    assert want - {"log", "probe", "new", "zero", "reset", "2-d"} <= tried
+    positions = 0
+    for top in SPECS:
+        for _, spec, _ in _forms(top):
+            if top.name not in SKIP or top.name == "Start":
+                numeric = [p for p in spec.params if _numeric(spec, p)] + [
+                    p for p in spec.keywords.values() if p.kind in ("real", "int")]
+                positions += len(numeric) if spec.name != "WALL" else sum(
+                    map(len, WALL_BASE.values()))
+    assert len(NUMERIC) == positions * len(EXTREMES)
+
+
+def _start_case(workdir, before, line):
+    s = _live(workdir, fresh=True)
+    try:
+        refused = _run_case(s, before, line)
+        if not refused:
+            for follow in SETUP[1:] + ["pr i", "c 1"]:
+                try:
+                    s.execute(follow)
+                except DOCUMENTED:
+                    pass
+    finally:
+        s.close()
+
+
+def test_extreme_values_in_every_position_of_start(workdir):
+    """Start with a huge, tiny or non-finite value anywhere: a message, and where it is
+    accepted, the rest of the set-up runs or is refused with a message."""
+    failed = []
+    for case_id, before, line in START_CASES:
+        if case_id in ELSEWHERE:
+            continue
+        _count("extreme-start")
+        try:
+            _start_case(workdir, before, line)
+        except Exception as e:
+            failed.append(f"{line!r}: {type(e).__name__}: {str(e)[:200]}")
+    assert not failed, "\n".join(failed)
+
+
+def test_extreme_values_in_every_numeric_position(workdir):
+    failed = []
+    s = _live(workdir)
+    try:
+        for case_id, before, line in LIVE_CASES:
+            if case_id in ELSEWHERE:
+                continue
+            _count("extreme")
+            try:
+                refused = _run_case(s, before, line)
+                _still_usable(s, refused and not before)
+            except Exception as e:       # report the case, not only the exception
+                failed.append(f"{line!r}: {type(e).__name__}: {str(e)[:200]}")
+                refused = False
+            if not refused or before:
+                s.close()
+                s = _live(workdir)
+    finally:
+        s.close()
+    assert not failed, "\n".join(failed)
+
+
+@pytest.mark.parametrize("case_id,before,line",
+                         [pytest.param(*c, marks=_mark(c[0]), id=c[0]) for c in NUMERIC
+                          if c[0] in ELSEWHERE])
+def test_extreme_values_fixed_elsewhere(workdir, case_id, before, line):
+    if line.startswith("start "):
+        _start_case(workdir, before, line)
+        return
+    s = _live(workdir)
+    try:
+        refused = _run_case(s, before, line)
+        _still_usable(s, refused and not before)
+    finally:
+        s.close()
+
+
+def _sample_line(spec):
+    if spec.name == "WALL":
+        return "pos 10 30"
+    if spec.choice:
+        return CHOICE.get(spec.name, spec.choice[0].lower())
+    if spec.items:
+        return spec.items[0].lower()
+    return " ".join(_good(spec, p) for p in spec.params if not p.optional or p.kind != "text")
+
+
+def test_every_prefix_of_every_command_word(workdir):
+    """Each prefix of each command word names a command or is refused with a message naming
+    one (never 'not a command', which a batch run would skip), and runs like any line."""
+    from trubal.language.commands import UnknownCommand, command_name
+    from trubal.language.syntax import Token
+    s = _live(workdir)
+    try:
+        for spec in SPECS:
+            if spec.name in ("Restart", "CALL", "SAve", "VTK", "HELP"):
+                args = ""            # (no file written or read; HELP pages are long)
+            else:
+                args = _sample_line(spec)
+            for k in range(1, len(spec.name) + 1):
+                word = spec.name[:k]
+                for w in (word.lower(), word.upper()):
+                    _count("prefix")
+                    line = f"{w} {args}".strip()
+                    try:
+                        name = command_name(Token(w, 1))
+                    except UnknownCommand as e:
+                        raise AssertionError(f"{w!r} begins {spec.name} but is 'not a "
+                                             f"command': {e.message}") from None
+                    except InputError as e:
+                        assert spec.name in e.message or "ambiguous" in e.message, e.message
+                        continue
+                    if name != spec.name:
+                        continue
+                    refused = _run_case(s, [], line)
+                    if s.sim is None or not refused:
+                        s.close()
+                        s = _live(workdir)
+                    else:
+                        _still_usable(s, True)
+    finally:
+        s.close()

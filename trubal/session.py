@@ -16,7 +16,7 @@ from .engine.simulation import EngineError, InstabilityError, Simulation
 from .engine.snapshot import SnapshotError
 from .history import History
 from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
-from .language.syntax import Command, InputError
+from .language.syntax import Command, InputError, Token, parse_int, shown
 
 LOG_FILE = "TRUBAL.OUT"
 
@@ -189,10 +189,10 @@ class Session:
         try:
             self.sim.save(path)
         except OSError as e:
-            raise SessionError(f"cannot save to {c.args['file']}: {e.strerror}",
+            raise SessionError(f"cannot save to {shown(c.args['file'])}: {e.strerror}",
                                "check that the folder exists and has room") from None
         except ValueError as e:   # e.g. a NUL character in the name
-            raise SessionError(f"cannot save to {c.args['file']!r}: {e}",
+            raise SessionError(f"cannot save to '{shown(c.args['file'])}': {e}",
                                "use a plain file name") from None
         self.unsaved = False
         self.say(f"saved to {c.args['file']} at cycle {self.sim.scene.cycle}")
@@ -255,7 +255,7 @@ class Session:
         method = str(k.get("METHOD", current)).lower()
         if method not in METHOD_NAMES:
             raise SessionError(f"VIScosity METHOD must be one of {', '.join(METHOD_NAMES)} "
-                               f"(got {k['METHOD']!r})", "e.g. vis 1 method database")
+                               f"(got '{shown(k['METHOD'])}')", "e.g. vis 1 method database")
         grid = k.get("GRID", lub.grid)
         self.sim.set_lubrication(c.args["eta"], method, grid, k.get("HMIN", lub.hmin),
                                  k.get("HMAX", lub.hmax), k.get("TOL", lub.tol))
@@ -373,13 +373,12 @@ class Session:
             index = None
         else:
             try:
-                number = float(word)
-            except ValueError:
-                raise SessionError(f"Fix: '{word}' is neither a sphere number nor All",
-                                   "e.g. fix 1 1 1 0 0 0 all, or fix 1 0 0 0 0 0 17") from None
-            if number != int(number):
-                raise SessionError(f"Fix: the sphere number must be whole (got {word})")
-            index = int(number) - 1
+                number = parse_int(Token(word, 0), "iadd")
+            except InputError:
+                raise SessionError(f"Fix: '{shown(word)}' is neither a whole sphere number nor "
+                                   "All", "e.g. fix 1 1 1 0 0 0 all, or fix 1 0 0 0 0 0 17"
+                                   ) from None
+            index = number - 1
         self.sim.set_fixity(flags, index)
         self.unsaved = True
 

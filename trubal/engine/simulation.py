@@ -465,11 +465,19 @@ class Simulation:
         self.scene.contacts.valid = False
         return pts.shape[0], tries
 
+    MAX_DISCARD = 2 ** 32     # draws discard_random takes (each costs a few ns)
+
     def discard_random(self, n):
-        if int(n) != n or n < 0:
-            raise EngineError(f"Gen Seed needs a whole number >= 0 (got {n:g})")
-        # TRUBAL draws one number at a time; we discard n uniform draws
-        self.rng.random(int(n))
+        if int(n) != n or not 0 <= n <= self.MAX_DISCARD:
+            raise EngineError(f"Gen Seed needs a whole number from 0 to {self.MAX_DISCARD} "
+                              f"(got {n:g})")
+        # TRUBAL draws one number at a time; we discard n uniform draws (in pieces: the same
+        # draws, without an array of n)
+        n = int(n)
+        while n > 0:
+            piece = min(n, 1 << 20)
+            self.rng.random(piece)
+            n -= piece
 
     def create(self, x, y, z, size_type, surface_type):
         """Place one sphere; returns the numbers (0-based) of spheres it overlaps (allowed,

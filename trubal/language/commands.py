@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
-from .syntax import Command, InputError, Param, Spec, parse_tokens, resolve, tokenize
+from .syntax import (Command, InputError, Param, Spec, Token, UnknownWord, parse_tokens, resolve,
+                     tokenize)
 
 R, I, T = "real", "int", "text"
 
@@ -89,8 +90,10 @@ BY_NAME = {s.name: s for s in SPECS}
 NAMES = [s.name for s in SPECS]
 
 
-class UnknownCommand(InputError):
-    """The first word of a line is no command (a batch run may warn and go on)."""
+class UnknownCommand(UnknownWord):
+    """The first word of a line begins no command (a batch run may warn and go on).  A word
+    that is ambiguous, or begins a command but is shorter than its shortest form, is an
+    InputError instead: it names a command, so skipping the line could change a result."""
 
 
 _PARSED = {}          # line text -> its Command (None for a blank line), for repeated lines
@@ -118,15 +121,19 @@ def parse_line(line: str) -> Command | None:
     return cmd
 
 
+def command_name(head: Token) -> str:
+    """The command that the first word of a line names; UnknownCommand where it begins none,
+    InputError where it is ambiguous or too short."""
+    try:
+        return resolve(head.text, NAMES, "command", head)
+    except UnknownWord as e:
+        raise UnknownCommand(e.message, e.token, e.expected, e.suggestion) from None
+
+
 def _parse_line(line: str) -> Command | None:
     tokens = tokenize(line)
     if not tokens:
         return None
     head = tokens[0]
-    try:
-        name = resolve(head.text, NAMES, "command", head)
-    except InputError as e:
-        if "ambiguous" in e.message:
-            raise
-        raise UnknownCommand(e.message, e.token, e.expected, e.suggestion) from None
+    name = command_name(head)
     return parse_tokens(BY_NAME[name], tokens[1:], line)

@@ -5,7 +5,9 @@ resolved command name plus typed arguments) or raises ``InputError`` saying wher
 wrong, what was expected and what to try instead.
 
 Abbreviations follow the manual: the capital letters of a name are its shortest form
-(``CReat`` may be written ``cr``, ``cre`` ... ``creat``); case does not matter.
+(``CReat`` may be written ``cr``, ``cre`` ... ``creat``); case does not matter.  Where two
+names share those capitals (``S`` of Start and Stop) the word is ambiguous and refused; a word
+that begins a name but is shorter than its capitals is refused too, naming the form to write.
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import difflib
 import math
 import re
 from dataclasses import dataclass, field
+from decimal import Decimal, InvalidOperation
 
 # characters that PDFs and word processors put where a minus sign belongs
 _DASHES = dict.fromkeys(map(ord, "\u2010\u2011\u2012\u2013\u2014\u2015\u2212\ufe63\uff0d"), "-")
@@ -22,6 +25,16 @@ _DASHES = dict.fromkeys(map(ord, "\u2010\u2011\u2012\u2013\u2014\u2015\u2212\ufe
 class Token:
     text: str
     column: int  # 1-based
+
+
+SHOWN_MAX = 40      # characters of a user's word that a message repeats
+
+
+def shown(text: str) -> str:
+    """A user's word as a message repeats it: a long one cut short, its length said."""
+    if len(text) <= SHOWN_MAX:
+        return text
+    return f"{text[:SHOWN_MAX]}... ({len(text)} characters)"
 
 
 class InputError(Exception):
@@ -39,7 +52,7 @@ class InputError(Exception):
         col = f":{self.token.column}" if self.token is not None else ""
         text = f"{where}{col}: error: {self.message}" if where else f"error: {self.message}"
         if self.token is not None and self.token.text:
-            text += f" (at '{self.token.text}')"
+            text += f" (at '{shown(self.token.text)}')"
         if self.expected:
             text += f"\n  expected: {self.expected}"
         if self.suggestion:
@@ -47,8 +60,15 @@ class InputError(Exception):
         return text
 
 
+class UnknownWord(InputError):
+    """The word begins none of the names it was looked up in."""
+
+
 def tokenize(line: str) -> list[Token]:
-    """Split a line into words; ``key=value`` becomes two words; ';' starts a comment."""
+    """Split a line into words; ``key=value`` becomes two words; ';' starts a comment.
+    A byte-order mark at the start (an editor's, on a file's first line) is no word."""
+    if line.startswith("\ufeff"):
+        line = " " + line[1:]     # (keeps the columns of the words after it)
     line = line.translate(_DASHES)
     cut = line.find(";")
     if cut >= 0:
@@ -74,11 +94,27 @@ def parse_real(tok: Token, name: str) -> float:
     return value
 
 
+# the largest whole number a command takes: the engine counts cycles, spheres and draws in
+# 64-bit integers, so nothing larger could be honoured exactly
+INT_MAX = 2 ** 63 - 1
+
+
 def parse_int(tok: Token, name: str) -> int:
-    value = parse_real(tok, name)
-    if value != int(value):
+    """A whole number, exactly as written (``9007199254740993`` or ``1e19`` are not rounded
+    through a float), within +-INT_MAX."""
+    parse_real(tok, name)
+    text = tok.text.replace("d", "e").replace("D", "e")
+    try:
+        value = Decimal(text)
+    except InvalidOperation:       # pragma: no cover (parse_real has checked the form)
+        value = Decimal(float(text))
+    if value != value.to_integral_value():
         raise InputError(f"'{name}' must be a whole number", tok, expected=f"{name}: a whole "
                          "number")
+    if abs(value) > INT_MAX:
+        raise InputError(f"'{name}' is too large: whole numbers are limited to "
+                         f"+-{INT_MAX} (2**63 - 1, the engine's 64-bit counters)", tok,
+                         expected=f"{name}: a whole number from -{INT_MAX} to {INT_MAX}")
     return int(value)
 
 
@@ -130,9 +166,18 @@ def _resolve(word: str, names, what: str, tok: Token | None = None) -> str:
     if len(found) == 1:
         return found[0]
     if len(found) > 1:
-        raise InputError(f"'{word}' is ambiguous: it could be {', '.join(found)}", tok,
+        raise InputError(f"'{shown(word)}' is ambiguous: it could be {', '.join(found)}", tok,
                          expected=f"a longer abbreviation of one {what}",
                          suggestion=" or ".join(_unique_prefix(n, names) for n in found))
+    begun = [n for n in names if n.upper().startswith(word.upper())]
+    if begun:
+        # a prefix shorter than the capitals: the user means one of these, so say which
+        forms = ", ".join(f"{n} needs at least '{_unique_prefix(n, names).rstrip('.')}'"
+                          for n in begun)
+        raise InputError(f"'{shown(word)}' is too short: {forms}", tok,
+                         expected=f"an abbreviation of a {what} at least as long as its "
+                                  "capital letters",
+                         suggestion=" or ".join(_unique_prefix(n, names) for n in begun))
     named = {n.upper(): n for n in names}
     close = [n for n in names if n.upper().startswith(word.upper()[:2])]
     for c in difflib.get_close_matches(word.upper(), list(named), 3, 0.6):
@@ -140,8 +185,8 @@ def _resolve(word: str, names, what: str, tok: Token | None = None) -> str:
             close.append(named[c])
     close = close[:4]
     suggestion = ("did you mean " + " or ".join(close) + "?") if close else ""
-    raise InputError(f"'{word}' is not a {what}", tok, expected=f"a {what}",
-                     suggestion=suggestion or f"type 'help' for the list of {what}s")
+    raise UnknownWord(f"'{shown(word)}' is not a {what}", tok, expected=f"a {what}",
+                      suggestion=suggestion or f"type 'help' for the list of {what}s")
 
 
 # --- argument specification -------------------------------------------------------------
