@@ -159,17 +159,19 @@ def resolve(word: str, names, what: str, tok: Token | None = None) -> str:
 
 
 def _resolve(word: str, names, what: str, tok: Token | None = None) -> str:
-    exact = [n for n in names if n.upper() == word.upper()]
+    w = word.upper()
+    fits = names if len(w) <= max(map(len, names), default=0) else ()   # (else none can)
+    exact = [n for n in fits if n.upper() == w]
     if exact:
         return exact[0]
-    found = [n for n in names if matches(word, n)]
+    found = [n for n in fits if matches(w, n)]
     if len(found) == 1:
         return found[0]
     if len(found) > 1:
         raise InputError(f"'{shown(word)}' is ambiguous: it could be {', '.join(found)}", tok,
                          expected=f"a longer abbreviation of one {what}",
                          suggestion=" or ".join(_unique_prefix(n, names) for n in found))
-    begun = [n for n in names if n.upper().startswith(word.upper())]
+    begun = [n for n in fits if n.upper().startswith(w)]
     if begun:
         # a prefix shorter than the capitals: the user means one of these, so say which
         forms = ", ".join(f"{n} needs at least '{_unique_prefix(n, names).rstrip('.')}'"
@@ -179,10 +181,12 @@ def _resolve(word: str, names, what: str, tok: Token | None = None) -> str:
                                   "capital letters",
                          suggestion=" or ".join(_unique_prefix(n, names) for n in begun))
     named = {n.upper(): n for n in names}
-    close = [n for n in names if n.upper().startswith(word.upper()[:2])]
-    for c in difflib.get_close_matches(word.upper(), list(named), 3, 0.6):
-        if named[c] not in close:
-            close.append(named[c])
+    close = [n for n in names if n.upper().startswith(w[:2])]
+    # (a word over 7/3 of a name's length cannot reach the 0.6 ratio: skip the slow look)
+    if fits or len(w) <= 3 * max(map(len, named), default=0):
+        for c in difflib.get_close_matches(w, list(named), 3, 0.6):
+            if named[c] not in close:
+                close.append(named[c])
     close = close[:4]
     suggestion = ("did you mean " + " or ".join(close) + "?") if close else ""
     raise UnknownWord(f"'{shown(word)}' is not a {what}", tok, expected=f"a {what}",
