@@ -7,14 +7,14 @@ import pytest
 
 from trubal import help as trubal_help
 from trubal.language.commands import BY_NAME, NAMES, SPECS, parse_line
-from trubal.language.syntax import Command, InputError, resolve
+from trubal.language.syntax import Command, InputError, min_length, resolve
 
 PAGES = trubal_help.pages_dir()
 INDEX = PAGES / "README.md"
 # commands another engineer is adding to SPECS; their pages may come first
-PENDING = {"VIScosity"}
+PENDING = set()
 # pages written by others: may be missing, and follow their own schedule
-OPTIONAL_PAGES = {"viscosity.md"}
+OPTIONAL_PAGES = set()
 
 UNAVAILABLE_NOTE = ("Not available yet in this version: trubal recognises the command and "
                     "answers with a message")
@@ -213,6 +213,7 @@ def test_index_lists_every_command():
             assert link == trubal_help.page_file(name).name, f"README.md: {name} -> {link}"
             assert resolve(short, NAMES, "command") == name, \
                 f"README.md: shortest form {short!r} does not give {name}"
+            _shortest(short, name)      # and nothing shorter gives it
             want = "yes" if BY_NAME[name].available else "no"
             assert avail.lower() == want, f"README.md: {name} available should be {want}"
         assert summary, f"README.md: {name} has no summary"
@@ -232,3 +233,226 @@ def test_links_between_pages_resolve():
 
 def test_specs_and_names_agree():
     assert [s.name for s in SPECS] == NAMES
+
+
+# ---- every statement about shortest forms and abbreviations matches the parser (issue 19) ----
+
+README = PAGES.parent / "README.md"
+_LINK = r"\[([^\]]+)\]\([^)]*\)"
+
+
+def _fails(word, names):
+    try:
+        resolve(word, names, "word")
+    except InputError as e:
+        return e.message
+    return None
+
+
+def _false(text):
+    raise AssertionError(text)
+
+
+def _gives(word, names=NAMES):
+    """The name ``word`` resolves to, or None where it is refused."""
+    return None if _fails(word, names) else resolve(word, names, "word")
+
+
+def _ambiguous(word, *between):
+    msg = _fails(word, NAMES)
+    assert msg and "ambiguous" in msg, f"'{word}' is not ambiguous: {msg or _gives(word)}"
+    for name in between:
+        assert name in msg, f"'{word}': {msg} (expected {name})"
+
+
+def _too_short(word, *begun):
+    msg = _fails(word, NAMES)
+    assert msg and "too short" in msg, f"'{word}' is not refused as too short: {msg}"
+    for name in begun:
+        assert name in msg, f"'{word}': {msg} (expected {name})"
+
+
+def _shortest(word, name, names=NAMES):
+    assert _gives(word, names) == name, f"'{word}' does not give {name}: {_fails(word, names)}"
+    for k in range(1, len(word)):
+        got = _gives(word[:k], names)
+        assert got != name, f"'{word[:k]}' also gives {name}, shorter than '{word}'"
+
+
+def _words_of(spec):
+    words = list(spec.choice) + list(spec.flags) + list(spec.items) + list(spec.keywords)
+    if spec.alternative is not None:
+        words.append(spec.alternative.lead)
+    for flags in spec.item_flags.values():
+        words += list(flags)
+    return words
+
+
+def abbreviation_claims(text, name):
+    """(statement, check) for each statement about an abbreviation in a page's text; ``name``
+    is the page's command (None for an index)."""
+    flat = re.sub(r"\s*\n\s*", " ", text)
+    claims = []
+
+    def claim(m, check):
+        claims.append((m.group(0), check))
+
+    for m in re.finditer(r"Shortest form: `([^`]+)`( \(the whole word)?", flat):
+        def check(m=m):
+            _shortest(m.group(1), name)
+            if m.group(2):
+                assert m.group(1).lower() == name.lower(), f"'{m.group(1)}' is not all of {name}"
+        claim(m, check)
+    for m in re.finditer(r"`([^`]+)`(?: and `([^`]+)`)? (?:alone )?(?:is|are) ambiguous with "
+                         + _LINK, flat):
+        claim(m, lambda m=m: [_ambiguous(w, name, m.group(3)) for w in m.group(1, 2) if w])
+    for m in re.finditer(r"\(`([^`]+)` is " + _LINK, flat):
+        claim(m, lambda m=m: _gives(m.group(1)) == m.group(2) or
+              _false(f"'{m.group(1)}' is not {m.group(2)}"))
+    for m in re.finditer(r"`([^`]+)` begins (?:both `([^`]+)` and )?" + _LINK, flat):
+        claim(m, lambda m=m: _too_short(m.group(1), name, m.group(3)))
+    for m in re.finditer(r"`([^`]+)` also abbreviates " + _LINK +
+                         r"(?: \(whose shortest form is `([^`]+)`\))?", flat):
+        def check(m=m):
+            _ambiguous(m.group(1), name, m.group(2))
+            if m.group(3):
+                _shortest(m.group(3), m.group(2))
+        claim(m, check)
+    for m in re.finditer(r"The capitals say `([^`]+)`", flat):
+        claim(m, lambda m=m: m.group(1) == name[:min_length(name)] or
+              _false(f"{name}'s capitals are not {m.group(1)}"))
+    for m in re.finditer(r"(?:Items may be shortened to their capitals|Items|keywords): "
+                         r"`([^`]+)`", flat):
+        def check(m=m):
+            spec = BY_NAME[name]
+            words = list(spec.items or spec.choice)
+            given = m.group(1).split()
+            assert len(given) == len(words), f"{name}: {given} for {words}"
+            for short, word in zip(given, words):
+                _shortest(short, word, words)
+        claim(m, check)
+    for m in re.finditer(r"`(\w+)` may be shortened to `(\w+)`", flat):
+        claim(m, lambda m=m: _gives(m.group(2), _words_of(BY_NAME[name])) == m.group(1) or
+              _false(f"'{m.group(2)}' is not {m.group(1)}"))
+    for m in re.finditer(r"`(\w+)` must be written in full", flat):
+        claim(m, lambda m=m: _shortest(m.group(1), m.group(1), _words_of(BY_NAME[name])))
+    for m in re.finditer(r"keywords are written in full|keywords may come in any order, spelled "
+                         r"out in full|one component per command, written in full", flat):
+        def check(m=m):
+            for w in _words_of(BY_NAME[name]):
+                if w != "Seed":
+                    _shortest(w, w, _words_of(BY_NAME[name]))
+        claim(m, check)
+    # the indexes: `s` and `st` (Start, Stop) / (`s`, `st`: Start and Stop; ...)
+    for m in re.finditer(r"((?:`[a-z0-9-]{1,6}`(?:,| and) )*`[a-z0-9-]{1,6}`):? \(?([A-Z]\w*)"
+                         r"(?:,| and) ([A-Z]\w*)\)? ?(?=[;)]| are ambiguous| is ambiguous|,? it "
+                         r"is ambiguous)", flat):
+        if not {m.group(2), m.group(3)} <= set(NAMES):
+            continue
+        claim(m, lambda m=m: [_ambiguous(w, m.group(2), m.group(3))
+                              for w in re.findall(r"`([^`]+)`", m.group(1))])
+    for m in re.finditer(r"so (\w+) needs `([^`]+)`((?:,? (?:and )?\w+ `[^`]+`)*)", flat):
+        pairs = [(m.group(1), m.group(2))] + re.findall(r"(\w+) `([^`]+)`", m.group(3))
+        claim(m, lambda pairs=pairs: [_shortest(w, n) for n, w in pairs])
+    for m in re.finditer(r"shorter than a command's shortest form \(((?:`[^`]+`,? ?)+)\)", flat):
+        claim(m, lambda m=m: [_too_short(w) for w in re.findall(r"`([^`]+)`", m.group(1))])
+    for m in re.finditer(r"its shortest form \(((?:`[^`]+` [A-Z][\w-]*,? ?)+)\)", flat):
+        claim(m, lambda m=m: [_shortest(w, n) for w, n in
+                              re.findall(r"`([^`]+)` ([A-Z][\w-]*)", m.group(1))])
+    for m in re.finditer(r"\(`([^`]+)` is `([^`]+)`\)", flat):
+        claim(m, lambda m=m: (" ".join([parse_line(m.group(1)).name] +
+                                       [i for i, _ in parse_line(m.group(1)).items]) ==
+                              m.group(2)) or _false(m.group(0)))
+    return claims
+
+
+# words that mark a statement about abbreviations: each sentence with one must be checked
+_TOPIC = re.compile(r"shortest form|shortened|ambiguous|\bin full\b|too short|capitals say", re.I)
+
+
+def _sentences(text):
+    flat = re.sub(r"\s*\n\s*", " ", text)
+    # (a sentence that names no word, "an ambiguous word gets a message", claims nothing)
+    return [s for s in re.split(r"(?<=\.)\s+(?=[A-Z`|#])", flat) if _TOPIC.search(s)
+            and "`" in s]
+
+
+ABBREVIATION_PAGES = [(p.name, p) for p in sorted(PAGES.glob("*.md"))] + [("../README.md",
+                                                                            README)]
+
+
+@pytest.mark.parametrize("page,path", ABBREVIATION_PAGES, ids=[p for p, _ in ABBREVIATION_PAGES])
+def test_every_statement_about_abbreviations_is_true(page, path):
+    """Issue 19: the pages said `r` was Restart's shortest form (it is ambiguous). Every
+    statement about a shortest form or an abbreviation is read from the page and checked with
+    the parser; a sentence on the subject that no pattern here reads fails, so that a new one
+    is either written in a checked form or taught to this test."""
+    text = path.read_text()
+    name = None
+    if path.parent == PAGES and path != INDEX:
+        name = first_line(path)[2:].strip()
+    claims = abbreviation_claims(text, name)
+    for statement, check in claims:
+        try:
+            check()
+        except AssertionError as e:
+            raise AssertionError(f"{page}: {statement!r} is false: {e}") from None
+    read = [s for s, _ in claims]
+    for sentence in _sentences(text):
+        if "|" in sentence and sentence.lstrip().startswith("|"):
+            continue      # a table: the index's table is checked by test_index_lists_every_command
+        assert any(r in sentence for r in read), f"{page}: no check reads {sentence!r}"
+
+
+def test_abbreviation_checks_can_fail():
+    """The checker rejects wrong statements (a guard on the guard)."""
+    wrong = ["Shortest form: `r`.", "Shortest form: `s` (`n` alone is ambiguous with "
+             "[New](new.md)).", "`re` also abbreviates [Restart](restart.md) (whose shortest "
+             "form is `r`)", "(`c` is [CALL](call.md))", "The capitals say `ST`"]
+    for text in wrong:
+        claims = abbreviation_claims(text, "Restart" if "`r`." in text else "Start")
+        assert claims, text
+        with pytest.raises(AssertionError):
+            for _, check in claims:
+                check()
+    assert abbreviation_claims("Shortest form: `sta`.", "Start")[0][1]() is None
+    with pytest.raises(AssertionError):
+        abbreviation_claims("Shortest form: `star`.", "Start")[0][1]()
+
+
+def test_the_readme_first_session_is_make_demo_then_the_session():
+    """Issue 19 item 15: the first session asked for `make test` again before the REPL."""
+    text = README.read_text()
+    section = text.split("## A first session", 1)[1].split("\n## ", 1)[0]
+    first = section.split("```sh", 1)[1].split("```", 1)[0].split()
+    assert first[:2] == ["make", "demo"] and "test" not in first, first
+    assert first[-1].endswith("trubal"), first
+
+
+def test_no_page_calls_an_available_command_unavailable():
+    """Issue 19 item 15: print.md said Window was not available (it works)."""
+    for page in page_names() + [INDEX.name]:
+        flat = re.sub(r"\s*\n\s*", " ", (PAGES / page).read_text())
+        for m in re.finditer(r"\[(\w[\w-]*)\]\([^)]*\)(?: command)? is not available", flat):
+            assert not BY_NAME[m.group(1)].available, f"{page}: {m.group(0)!r}"
+
+
+def test_log_before_restart_is_accepted_as_the_pages_say(tmp_path):
+    """Issue 19 item 15: restart.md and log.md said a Log line before Restart is refused."""
+    import io
+    from trubal.session import Options, Session
+    s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
+    for line in ("start 40 40 40 27 12 0", "rad 4 1", "dens 1000 1", "gen 3 1 1", "save a.sav"):
+        s.execute(line)
+    s.close()
+    s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
+    s.execute("log on")
+    s.execute("restart a.sav")
+    assert s.sim.scene.spheres.count == 3
+    s.close()
+    for page in ("restart.md", "log.md"):
+        flat = re.sub(r"\s*\n\s*", " ", (PAGES / page).read_text())
+        for sentence in re.split(r"(?<=\.)\s+", flat):
+            if "Log" in sentence and "Restart" in sentence:
+                assert "refused" not in sentence and "refuse" not in sentence, \
+                    f"{page}: {sentence!r}"
