@@ -456,3 +456,41 @@ def test_log_before_restart_is_accepted_as_the_pages_say(tmp_path):
             if "Log" in sentence and "Restart" in sentence:
                 assert "refused" not in sentence and "refuse" not in sentence, \
                     f"{page}: {sentence!r}"
+
+
+@pytest.mark.slow
+def test_the_wall_example_does_not_chatter_on_the_thesis_sample(tmp_path):
+    """Issue 19 item 15: the WALL page's values made the walls chatter on the thesis sample.
+    Runs the compaction deck, then the page's example; over its last 500 steps the top wall's
+    y velocity must keep its sign and its stress stay within 1% of the Nstress target."""
+    import io
+    import shutil
+
+    import numpy as np
+
+    from trubal.batch import run_deck
+    from trubal.session import Options, Session
+    deck = PAGES.parent / "inputs" / "compaction.dat"
+    shutil.copy(deck, tmp_path / deck.name)
+    assert run_deck(str(tmp_path / deck.name), options=Options(workdir=str(tmp_path)),
+                    out=io.StringIO(), err=io.StringIO()) == 0
+    lines = [line for b in trubal_blocks((PAGES / "wall.md").read_text()) for _, line in b]
+    cycle = [line for line in lines if parse_line(line).name == "Cycle"]
+    target = next(parse_line(line).args["v1"] for line in lines
+                  if parse_line(line).name == "WALL" and parse_line(line).args["choice"]
+                  == "Nstress")
+    s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
+    for line in lines:
+        if line not in cycle:
+            s.execute(line)
+    n = parse_line(cycle[0]).args["n"]
+    walls = s.sim.scene.walls
+    stress, velocity = [], []
+    for _ in range(n):
+        s.execute("c 1")
+        stress.append(walls.stress[1])
+        velocity.append(walls.velocity[1])
+    last_v, last_s = np.array(velocity[-500:]), np.array(stress[-500:])
+    flips = int(np.sum(np.diff(np.sign(last_v)) != 0))
+    assert flips == 0, f"the top wall's velocity changed sign {flips} times in 500 steps"
+    assert np.all(np.abs(last_s / target - 1.0) < 0.01), (last_s.min(), last_s.max())
