@@ -218,7 +218,7 @@ def test_readme_first_session(tmp_path):
     shell = [line for b in blocks(section, "sh") for line in b if line.strip()]
     typed = [line[len("trubal> "):] for b in blocks(section, "text") for line in b
              if line.startswith("trubal> ")]
-    assert shell[:2] == ["make demo", "make test"]
+    assert shell[:2] == ["make demo", ".venv/bin/trubal"]
     assert ".venv/bin/trubal" in shell and typed
     (tmp_path / "inputs").symlink_to(ROOT / "inputs")
     (tmp_path / ".venv").symlink_to(Path(sys.executable).parents[1])
