@@ -224,3 +224,16 @@ def test_whole_numbers_are_read_exactly_and_limited_to_64_bits():
         with pytest.raises(InputError) as e:
             parse_line(f"c {text}")
         assert "limited to +-9223372036854775807" in e.value.message
+
+
+def test_a_huge_file_name_is_shortened_in_session_messages(tmp_path):
+    import io
+    from trubal.session import Options, Session, SessionError
+    s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
+    name = "n" * 100_000
+    for line in (f"call {name}", "start 40 40 40 27 12 0", f"save {name}"):
+        try:
+            s.execute(line)
+        except SessionError as e:
+            assert len(e.format("deck.dat:1")) < 400, line[:10]
+            assert "(100000 characters)" in e.message

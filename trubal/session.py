@@ -579,7 +579,7 @@ class Session:
             series = VtkSeries(folder or ".", name)
             series.write(self.sim)
         except (OSError, ImportError) as e:
-            raise SessionError(f"cannot write VTK files {c.args['file']}: {e}",
+            raise SessionError(f"cannot write VTK files {shown(c.args['file'])}: {e}",
                                "check that the folder can be written") from None
         self._start_series(series, every)
         self.say(f"VTK series {series.pvd_path}: written now and every {every} cycles")
@@ -625,7 +625,8 @@ class Session:
             with open(path, encoding="utf-8", errors="replace") as fh:
                 lines = fh.read().splitlines()
         except OSError as e:
-            raise SessionError(f"cannot read {name}: {e.strerror}", "check the file name") from None
+            raise SessionError(f"cannot read {shown(name)}: {e.strerror}", "check the file name"
+                               ) from None
         self.call_depth = depth + 1
         try:
             for number, line in enumerate(lines, start=1):
