@@ -237,3 +237,17 @@ def test_a_huge_file_name_is_shortened_in_session_messages(tmp_path):
         except SessionError as e:
             assert len(e.format("deck.dat:1")) < 400, line[:10]
             assert "(100000 characters)" in e.message
+
+
+def test_gen_seed_beyond_the_engine_limit_is_refused_with_the_limit(tmp_path):
+    """Before, `gen seed 1e12` was a numpy MemoryError/ValueError traceback."""
+    import io
+    from trubal.engine.simulation import Simulation
+    from trubal.session import Options, Session, SessionError
+    s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
+    s.execute("start 40 40 40 27 12 0")
+    limit = Simulation.MAX_DISCARD
+    with pytest.raises(SessionError) as e:
+        s.execute(f"gen seed {limit + 1}")
+    assert f"from 0 to {limit} (got {limit + 1})" in e.value.message
+    s.execute("gen seed 17")

@@ -268,7 +268,11 @@ class Session:
 
     def do_generate(self, c):
         if "Seed" in c.flags:
-            self.sim.discard_random(c.args["n"])
+            n, limit = c.args["n"], self.sim.MAX_DISCARD
+            if not 0 <= n <= limit:
+                raise SessionError(f"GENerate Seed n must be a whole number from 0 to {limit} "
+                                   f"(got {n})", "e.g. gen seed 17")
+            self.sim.discard_random(n)
             return
         a = c.args
         placed, tries = self.sim.generate(a["n"], a["isize"], a["isurf"])
