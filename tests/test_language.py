@@ -251,3 +251,18 @@ def test_gen_seed_beyond_the_engine_limit_is_refused_with_the_limit(tmp_path):
         s.execute(f"gen seed {limit + 1}")
     assert f"from 0 to {limit} (got {limit + 1})" in e.value.message
     s.execute("gen seed 17")
+
+
+def test_shortest_form_is_the_shortest_word_that_resolves():
+    from trubal.language.commands import NAMES
+    from trubal.language.syntax import resolve, shortest_form
+    for name in NAMES:
+        word = shortest_form(name, NAMES)
+        assert resolve(word, NAMES, "command") == name
+        for k in range(1, len(word)):
+            with pytest.raises(InputError):
+                if resolve(word[:k], NAMES, "command") == name:
+                    raise AssertionError(f"{word[:k]} gives {name}")
+                raise InputError("another command")
+    assert [shortest_form(n, NAMES) for n in ("Start", "Stop", "Restart", "RESet", "Cycle")] == \
+        ["sta", "sto", "re", "rese", "c"]

@@ -143,6 +143,12 @@ def _unique_prefix(name: str, names) -> str:
     return name.lower()
 
 
+def shortest_form(name: str, names) -> str:
+    """The shortest word that resolves to ``name`` among ``names`` (lower case): its capitals,
+    or longer where another name shares them."""
+    return _unique_prefix(name, names).rstrip(".")
+
+
 _RESOLVED = {}
 
 
