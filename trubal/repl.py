@@ -187,7 +187,7 @@ STYLE = {"command": "bold ansiblue", "keyword": "ansimagenta", "number": "ansigr
 # ----- running lines ---------------------------------------------------------------------
 
 class _Interrupt:
-    """The Session's interrupt: set by SIGINT while a Cycle or CALL runs."""
+    """The Session's interrupt: set by SIGINT while a Cycle, CALL or PRObe runs."""
 
     def __init__(self):
         self.flag = False
@@ -207,7 +207,7 @@ def run_line(session: Session, line: str, stop: _Interrupt, where="<prompt>") ->
         return False
     if cmd is None:
         return True
-    long_running = cmd.name in ("Cycle", "CALL")
+    long_running = cmd.name in ("Cycle", "CALL", "PRObe")
     old = None
     if long_running:
         def handler(signum, frame):

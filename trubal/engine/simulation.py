@@ -643,6 +643,7 @@ class Simulation:
     # PRObe
     PROBE_STRAIN = 1.0e-4
     PROBE_CYCLES = (500, 250, 500)
+    PROBE_CHUNK = 50         # cycles between looks at the interrupt, as a Cycle's history rows
     # kind -> (strain increments of ed11 ed22 ed33 ed12 per unit probe, stress measure, strain
     # measure) with measures as (coefficients of s11 s22 s33 s12)
     PROBES = {
@@ -675,11 +676,16 @@ class Simulation:
         self._layout = None
         sc.contacts.valid = False
 
-    def probe(self, kind, strain=None):
+    def probe(self, kind, strain=None, interrupt=None):
         """PRObe: 500 cycles at zero strain rate (baseline), 250 cycles of a strain increment,
         500 at zero strain rate; the modulus is the change in the stress measure between the
         ends of the two rest periods over the strain measure.  The state is restored exactly
-        afterwards.  Returns a dict with modulus, dstress (3x3), dstrain, baseline stress."""
+        afterwards, also when ``interrupt()`` (polled every PROBE_CHUNK cycles, as Cycle polls
+        it) stops the probe early.  Returns a dict with modulus, dstress (3x3), dstrain,
+        baseline stress, and how settled the baseline was: ``unbalanced`` (mean unbalanced
+        force / mean contact force at its end), ``drift`` (the stress measure's change over
+        its last PROBE_CYCLES[1] cycles, as long as the increment takes), ``contacts``; or,
+        when interrupted, {"kind", "interrupted": True, "cycles_done", "cycles"}."""
         if kind not in self.PROBES:
             raise EngineError(f"unknown probe {kind}")
         strain = self.PROBE_STRAIN if strain is None else float(strain)
@@ -695,23 +701,56 @@ class Simulation:
                               "without a wall shear) make sense")
         self.check_cycle({})
         import copy as _copy
+        # what cycling changes outside the scene too: the direct method's pressure fields
+        # warm-start the next solves, so they are put back with the scene
+        work = getattr(self, "_lub_work", None)
         saved = (_copy.deepcopy(sc), self.rng.bit_generator.state, self._layout, self.box_note,
-                 list(self.notes))
+                 list(self.notes), None if work is None else work.copy(),
+                 getattr(self, "_lub_key", None), getattr(self, "lubricated_pairs", 0))
+        total = sum(self.PROBE_CYCLES)
+        done = 0
         try:
             if kind in self._AXES:
                 self._permute(self._AXES[kind])
             sc = self.scene
             rates, measure = self.PROBES[kind]
+            c = np.array(measure, float)
             n0, n1, n2 = self.PROBE_CYCLES
+
+            def run(n):
+                nonlocal done
+                rep = self.cycle(n, interrupt=interrupt, chunk=self.PROBE_CHUNK)
+                done += rep.steps
+                return rep.interrupted
+
+            def stress_measure(sig):
+                if c[3]:
+                    return sig[0, 1]
+                return c[0] * sig[0, 0] + c[1] * sig[1, 1] + c[2] * sig[2, 2]
+
             sc.cell.strain_rate[:] = 0.0
-            self.cycle(n0)
+            # the baseline in two parts: its last n1 cycles show how the stress drifts at rest
+            # over as many cycles as the increment takes
+            if run(n0 - n1):
+                return {"kind": kind, "interrupted": True, "cycles_done": done,
+                        "cycles": total}
+            settling = sc.stress.copy()
+            if run(n1):
+                return {"kind": kind, "interrupted": True, "cycles_done": done,
+                        "cycles": total}
             before = sc.stress.copy()
+            at_rest = self.measure()
+            drift = stress_measure(before - settling)
             lengths0, step0 = sc.cell.lengths.copy(), sc.cell.shear_step
             dt = self.time_step()
             sc.cell.strain_rate[:] = np.array(rates, float) * strain / (n1 * dt)
-            self.cycle(n1)
+            if run(n1):
+                return {"kind": kind, "interrupted": True, "cycles_done": done,
+                        "cycles": total}
             sc.cell.strain_rate[:] = 0.0
-            self.cycle(n2)
+            if run(n2):
+                return {"kind": kind, "interrupted": True, "cycles_done": done,
+                        "cycles": total}
             after = sc.stress.copy()
             de = sc.cell.lengths / lengths0 - 1.0
             # the shear step grows by 2 ed12 Ly per unit time: e12 = step / (2 Ly)
@@ -724,17 +763,22 @@ class Simulation:
                 dsig = dsig[np.ix_(inv, inv)]
                 before = before[np.ix_(inv, inv)]
                 de = de[inv]
-            c = np.array(measure, float)
             num = c[0] * dsig[0, 0] + c[1] * dsig[1, 1] + c[2] * dsig[2, 2]
             den = c[0] * de[0] + c[1] * de[1] + c[2] * de[2]
             if c[3]:
                 a, b = {"E12": (0, 1), "E23": (1, 2), "E31": (2, 0)}[kind]
                 num, den = dsig[a, b], e12
-            return {"kind": kind, "modulus": num / den if den else math.nan, "dstress": dsig,
-                    "dstrain": den, "stress": before, "cycles": sum(self.PROBE_CYCLES)}
+            return {"kind": kind, "interrupted": False,
+                    "modulus": num / den if den else math.nan, "dstress": dsig,
+                    "dstrain": den, "stress": before, "cycles": total,
+                    "stress_change": num, "drift": drift,
+                    "unbalanced": at_rest["unbalanced_force"], "contacts": at_rest["contacts"]}
         finally:
-            (self.scene, state, self._layout, self.box_note, self.notes) = saved
+            (self.scene, state, self._layout, self.box_note, self.notes, work, key,
+             self.lubricated_pairs) = saved
             self.rng.bit_generator.state = state
+            self._lub_work, self._lub_key = work, key
+            self._plan = self._recovery = None
 
     # ----- time step ----------------------------------------------------------------------
     def critical_time_step(self):
