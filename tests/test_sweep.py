@@ -120,3 +120,113 @@ def test_set_values_are_typed_like_the_spec():
     from trubal.sweep import _number
     assert [_number(v) for v in ("1", "0.02", "-1e5", "direct")] == [1, 0.02, -1e5, "direct"]
     assert isinstance(_number("1"), int) and isinstance(_number("-1e5"), float)
+
+
+# ----- Ctrl-C, resume in a clean folder, a scheduler that does not answer (issue 19) --------
+LOGGED = DECK.replace("start 40 40 40 27 40 0", "start 40 40 40 27 40 0 log", 1)
+LONG = LOGGED + "grid 0 0 0 0 0 0\nc 100000000\n"      # at rest: cycles until stopped
+
+
+def _sweep_files(tmp_path, deck):
+    (tmp_path / "d.dat").write_text(deck)
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nname = "tiny"\ndecks = ["d.dat"]\nseeds = [1, 2]\n'
+                    '[parameters]\nMU = [0.3]\nP = [-2e5]\n')
+    return spec
+
+
+def _logs(run_dir):
+    """How many runs of the deck wrote into the run's TRUBAL.OUT (each logs its 'rad' line)."""
+    return (run_dir / "TRUBAL.OUT").read_text().splitlines().count("rad 5 1")
+
+
+def test_a_run_starts_in_a_clean_folder(tmp_path):
+    """What an unfinished attempt left (a log, a history, a snapshot, a folder) is gone before
+    the run starts again, so TRUBAL.OUT holds one log."""
+    from trubal.sweep import run_one
+    (tmp_path / "d.dat").write_text(LOGGED)
+    run = tmp_path / "run"
+    (run / "old").mkdir(parents=True)
+    (run / "old" / "x.sav").write_text("partial")
+    (run / "TRUBAL.OUT").write_text("rad 5 1\ngen seed 1\n")
+    (run / "d.history.csv").write_text("cycle\n1\n")
+    (run / "d.interrupted.sav").write_text("partial")
+    res = run_one(str(run), [str(tmp_path / "d.dat")], {"MU": 0.3, "P": -2e5, "SEED": 1},
+                  "d", 50)
+    assert res["status"] == "done"
+    assert _logs(run) == 1
+    assert not (run / "old").exists() and not (run / "d.interrupted.sav").exists()
+    rows = list(csv.DictReader(open(run / "d.history.csv")))
+    cycles = [int(r["cycle"]) for r in rows]
+    assert cycles == list(range(50, 351, 50))
+
+
+def test_ctrl_c_stops_the_sweep_and_its_workers_and_resume_starts_clean(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    import os
+    import signal
+    import time
+    spec = _sweep_files(tmp_path, LONG)
+    out = tmp_path / "out"
+    base = out / "tiny"
+    runs = [base / "MU=0.3,P=-200000.0,SEED=1", base / "MU=0.3,P=-200000.0,SEED=2"]
+    # one worker: one run is cycling, the other waits in the queue
+    p = subprocess.Popen([sys.executable, "-m", "trubal.cli", "sweep", str(spec), "--workers",
+                          "1", "--output-dir", str(out), "-q"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.time()
+        while time.time() - t0 < 120 and p.poll() is None:
+            if any((r / "TRUBAL.OUT").exists() for r in runs):    # a run is cycling
+                break
+            time.sleep(0.1)
+        assert p.poll() is None, p.communicate()
+        workers = psutil.Process(p.pid).children(recursive=True)
+        assert workers
+        p.send_signal(signal.SIGINT)
+        stdout, stderr = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert "interrupted: 0 of 2 runs finished (0 in this sweep, 0 before it), 0 failed; the 2 " \
+           "not finished were cancelled and the local cluster's workers stopped" in stderr
+    assert "to resume: give the same trubal sweep command again" in stderr
+    t0 = time.time()
+    while time.time() - t0 < 10 and any(w.is_running() and w.status() != psutil.STATUS_ZOMBIE
+                                        for w in workers):
+        time.sleep(0.1)
+    assert not [w.pid for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
+    assert not any((r / "result.json").exists() for r in runs)
+    # resume (with the deck made short, so the test is quick): both runs start clean
+    (tmp_path / "d.dat").write_text(LOGGED)
+    from trubal.sweep import load_spec, run_sweep
+    results, _ = run_sweep(load_spec(spec), out, workers=1)
+    assert [r["status"] for r in results] == ["done", "done"]
+    assert [_logs(r) for r in runs] == [1, 1]
+    again, _ = run_sweep(load_spec(spec), out, workers=1)
+    assert all(r.get("skipped") for r in again)
+
+
+def test_a_scheduler_that_does_not_answer(tmp_path):
+    """A closed port on the loopback: one message naming the address, exit 2, in seconds."""
+    import socket
+    import time
+    from click.testing import CliRunner
+    from trubal.cli import main
+    spec = _sweep_files(tmp_path, DECK)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    t0 = time.time()
+    r = CliRunner().invoke(main, ["sweep", str(spec), "--scheduler", address,
+                                  "--connect-timeout", "0.5", "--output-dir",
+                                  str(tmp_path / "out")])
+    assert time.time() - t0 < 20
+    assert r.exit_code == 2, r.output
+    assert f"error: no Dask scheduler answered at {address} within 0.5 s" in r.output
+    assert "leave out --scheduler" in r.output and "dask scheduler" in r.output
+    assert r.exception is None or isinstance(r.exception, SystemExit)
+    assert "Traceback" not in r.output

@@ -15,12 +15,14 @@ so an ensemble of random samples is run for every point):
 
 Each run gets `<output>/<name>/<P=...,VIS=...,SEED=...>/` with its log (`run.log`), history and
 snapshots.  A finished run leaves `result.json`; a failed one `failed.json` with its message.
-Running the sweep again skips finished runs and retries failed ones.  Results are gathered into
+Running the sweep again skips finished runs and starts every other one (failed, or cut short
+by Ctrl-C or a dead worker) again in an emptied folder.  Results are gathered into
 `<output>/<name>/summary.csv` (parameters, status and summary figures) and `ensemble.csv` (mean
 and spread over the seeds of each point).
 
 By default the matrix runs on an embedded local cluster (one single-threaded worker process
-per core); `--scheduler ADDRESS` uses a running Dask cluster instead.
+per core); `--scheduler ADDRESS` uses a running Dask cluster instead.  Ctrl-C (or SIGTERM)
+cancels the runs not finished, stops the local cluster's workers and exits with status 130.
 """
 from __future__ import annotations
 
@@ -28,8 +30,11 @@ import csv
 import io
 import itertools
 import json
+import logging
 import math
 import os
+import shutil
+import signal
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -40,10 +45,22 @@ import numpy as np
 SETTLE_WINDOW = 0.05       # last 5% of axial strain
 SETTLE_DEVIATOR = 0.05     # deviator changes by less than 5% of its mean over the window
 SETTLE_VOLUME = 0.0025     # volumetric strain changes by less than 0.25% over the window
+CONNECT_TIMEOUT = 5.0      # seconds to wait for a --scheduler to answer
+EXIT_INTERRUPTED = 130
 
 
 class SweepError(Exception):
-    pass
+    def __init__(self, message, suggestion=""):
+        super().__init__(message)
+        self.suggestion = suggestion
+
+
+class SweepInterrupted(Exception):
+    """Ctrl-C or SIGTERM during a sweep: the runs not finished were cancelled."""
+
+    def __init__(self, counts, total, skipped):
+        super().__init__("interrupted")
+        self.counts, self.total, self.skipped = counts, total, skipped
 
 
 @dataclass
@@ -124,12 +141,7 @@ def run_one(run_dir: str, decks: list, values: dict, history: str, history_every
     if threads:
         import numba
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
-    os.makedirs(run_dir, exist_ok=True)
-    for f in ("result.json", "failed.json"):
-        try:
-            os.unlink(os.path.join(run_dir, f))
-        except FileNotFoundError:
-            pass
+    clean_run_dir(run_dir)
     t0 = time.perf_counter()
     log = io.StringIO()
     strvals = {k: str(v) for k, v in values.items()}
@@ -155,6 +167,19 @@ def run_one(run_dir: str, decks: list, values: dict, history: str, history_every
     with open(os.path.join(run_dir, name), "w") as fh:
         json.dump(result, fh, indent=1)
     return result
+
+
+def clean_run_dir(run_dir: str) -> None:
+    """Empty a run's folder before the run starts: what a failed or cut-short attempt left
+    (its TRUBAL.OUT is appended to, its histories and snapshots would mix with the new ones)
+    goes, so every run's files come from one attempt.  Only runs without result.json start."""
+    if os.path.isdir(run_dir) and not os.path.islink(run_dir):
+        for entry in os.scandir(run_dir):
+            if entry.is_dir(follow_symlinks=False):
+                shutil.rmtree(entry.path)
+            else:
+                os.unlink(entry.path)
+    os.makedirs(run_dir, exist_ok=True)
 
 
 def summarize_run(history_path: str) -> dict:
@@ -195,17 +220,62 @@ def summarize_run(history_path: str) -> dict:
 
 # ----- the matrix -----------------------------------------------------------------------
 
-def _client(scheduler, workers):
+def _client(scheduler, workers, connect_timeout=CONNECT_TIMEOUT):
     from dask.distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout=connect_timeout), None
+        except (OSError, TimeoutError) as e:
+            raise SweepError(
+                f"no Dask scheduler answered at {scheduler} within {connect_timeout:g} s",
+                "start one there (`dask scheduler`, then `dask worker ADDRESS` on each "
+                "machine), check the address and port, or leave out --scheduler to run on a "
+                "local cluster") from None
+        except ValueError as e:
+            raise SweepError(f"{scheduler} is not a scheduler address ({e})",
+                             "e.g. --scheduler tcp://HOST:8786") from None
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                            processes=True, dashboard_address=None)
     return Client(cluster), cluster
 
 
-def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progress=None):
-    """Run every pending run; return the list of results (finished ones first skipped)."""
+class _StopOnSignal:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread while the matrix runs;
+    while it is being stopped they are ignored, so a second Ctrl-C cannot cut the stopping
+    short."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.old = {}
+
+    @staticmethod
+    def _raise(signum, frame):
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        for sig in self.SIGNALS:
+            try:
+                self.old[sig] = signal.signal(sig, self._raise)
+            except ValueError:       # not the main thread: the caller handles signals
+                pass
+        return self
+
+    def ignore(self):
+        for sig in self.old:
+            signal.signal(sig, signal.SIG_IGN)
+
+    def __exit__(self, *exc):
+        for sig, handler in self.old.items():
+            signal.signal(sig, handler)
+        return False
+
+
+def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progress=None,
+              connect_timeout=CONNECT_TIMEOUT):
+    """Run every pending run; return the list of results (finished ones first skipped).
+    Raises SweepError when the scheduler does not answer, SweepInterrupted on Ctrl-C or
+    SIGTERM (after cancelling what had not finished and stopping the local cluster)."""
     base = Path(output_dir) / spec.name
     base.mkdir(parents=True, exist_ok=True)
     results, pending = {}, []
@@ -219,37 +289,77 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
     t0 = time.perf_counter()
     if pending:
         from dask.distributed import as_completed
-        client, cluster = _client(scheduler, workers)
-        # on the local cluster each worker gets its share of this machine's cores
-        threads = None if scheduler else max(1, (os.cpu_count() or 1)
-                                             // (workers or os.cpu_count() or 1))
-        try:
-            futures = {client.submit(run_one, str(d), spec.decks, values, spec.history,
-                                     spec.history_every, threads, pure=False): values
-                       for values, d in pending}
-            counts = {"done": 0, "failed": 0}
-            skipped = len(results)
-            if progress:
-                progress(counts, len(futures), skipped)
-            for fut in as_completed(futures):
-                values = futures[fut]
-                try:
-                    res = fut.result()
-                except Exception as e:   # a worker died: report it, go on with the others
-                    res = {"status": "failed", "message": f"{type(e).__name__}: {e}",
-                           "parameters": values}
-                results[run_name(values)] = res
-                counts["done" if res["status"] == "done" else "failed"] += 1
+        counts = {"done": 0, "failed": 0}
+        skipped = len(results)
+        with _StopOnSignal() as stop:
+            client = cluster = None
+            futures = {}
+            try:
+                client, cluster = _client(scheduler, workers, connect_timeout)
+                # on the local cluster each worker gets its share of this machine's cores
+                threads = None if scheduler else max(1, (os.cpu_count() or 1)
+                                                     // (workers or os.cpu_count() or 1))
+                futures = {client.submit(run_one, str(d), spec.decks, values, spec.history,
+                                         spec.history_every, threads, pure=False): values
+                           for values, d in pending}
                 if progress:
                     progress(counts, len(futures), skipped)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+                for fut in as_completed(futures):
+                    values = futures[fut]
+                    try:
+                        res = fut.result()
+                    except Exception as e:   # a worker died: report it, go on with the others
+                        res = {"status": "failed", "message": f"{type(e).__name__}: {e}",
+                               "parameters": values}
+                    results[run_name(values)] = res
+                    counts["done" if res["status"] == "done" else "failed"] += 1
+                    if progress:
+                        progress(counts, len(futures), skipped)
+            except KeyboardInterrupt:
+                stop.ignore()
+                # the nannies say that they kill busy workers: that is what was asked for
+                logging.getLogger("distributed").setLevel(logging.ERROR)
+                if cluster is not None:
+                    _end_local_workers(cluster)
+                elif futures:
+                    # a scheduler of one's own forgets the queued runs; those running go on
+                    try:
+                        client.cancel(list(futures), force=True)
+                    except Exception:    # the client is going anyway
+                        pass
+                _close(client, cluster)
+                client = cluster = None
+                for values in spec.runs():
+                    results.setdefault(run_name(values), {"status": "interrupted",
+                                                          "parameters": values})
+                _write_tables(spec, base, [results[run_name(v)] for v in spec.runs()])
+                raise SweepInterrupted(counts, len(pending), skipped) from None
+            finally:
+                _close(client, cluster)
     wall = time.perf_counter() - t0
     ordered = [results[run_name(v)] for v in spec.runs()]
     _write_tables(spec, base, ordered)
     return ordered, wall
+
+
+def _end_local_workers(cluster):
+    """Kill the local cluster's worker processes at once: closing the cluster alone, a busy
+    worker (its thread in a kernel) is waited for, seconds, before its nanny kills it.  What a
+    killed run wrote is removed when it starts again (clean_run_dir)."""
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        pid = getattr(nanny, "pid", None)     # (the nanny's worker process)
+        if isinstance(pid, int) and pid != os.getpid():
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+def _close(client, cluster):
+    if client is not None:
+        client.close()
+    if cluster is not None:
+        cluster.close()     # (its nannies end the worker processes, busy or not)
 
 
 SUMMARY_FIELDS = ["status", "peak_deviator", "axial_strain_at_peak", "residual_deviator",
@@ -302,12 +412,17 @@ def _command():
                   help="Worker processes of the local cluster (default: one per core).")
     @click.option("--output-dir", type=click.Path(file_okay=False), default="sweeps",
                   show_default=True)
+    @click.option("--connect-timeout", type=click.FloatRange(min=0, min_open=True),
+                  default=CONNECT_TIMEOUT, show_default=True, metavar="SECONDS",
+                  help="How long to wait for the --scheduler to answer.")
     @click.option("--quiet", "-q", is_flag=True, help="No progress display.")
-    def sweep_command(spec, assignments, scheduler, workers, output_dir, quiet):
+    def sweep_command(spec, assignments, scheduler, workers, output_dir, connect_timeout,
+                      quiet):
         """Run the matrix of deck runs that SPEC (TOML) describes, on dask.distributed.
 
-        Finished runs are skipped when the sweep is run again.  Exit status: 0 all runs
-        finished, 1 some failed, 2 the spec is wrong."""
+        Finished runs are skipped when the sweep is run again; the others start again in an
+        emptied folder.  Exit status: 0 all runs finished, 1 some failed, 2 the spec or the
+        scheduler is wrong, 130 interrupted (Ctrl-C or SIGTERM)."""
         overrides = {}
         for a in assignments:
             name, sep, vals = a.partition("=")
@@ -333,7 +448,25 @@ def _command():
                        f"{total - finished} running or queued; {skipped} finished before "
                        f"(skipped)", err=True)
 
-        results, wall = run_sweep(sp, output_dir, scheduler, workers, progress)
+        try:
+            results, wall = run_sweep(sp, output_dir, scheduler, workers, progress,
+                                      connect_timeout)
+        except SweepError as e:
+            click.echo(f"error: {e}", err=True)
+            if e.suggestion:
+                click.echo(f"  suggestion: {e.suggestion}", err=True)
+            raise SystemExit(2)
+        except SweepInterrupted as e:
+            c = e.counts
+            left = e.total - c["done"] - c["failed"]
+            where = "and the local cluster's workers stopped" if not scheduler else \
+                "(those already running on the scheduler's workers may go on there)"
+            click.echo(f"interrupted: {c['done'] + e.skipped} of {e.total + e.skipped} runs "
+                       f"finished ({c['done']} in this sweep, {e.skipped} before it), "
+                       f"{c['failed']} failed; the {left} not finished were cancelled {where}\n"
+                       f"  to resume: give the same trubal sweep command again; finished runs "
+                       f"are skipped, the others start again in an emptied folder", err=True)
+            raise SystemExit(EXIT_INTERRUPTED)
         failed = [r for r in results if r.get("status") != "done"]
         for r in failed:
             click.echo(f"failed: {run_name(r['parameters'])}: {r.get('message', '')}", err=True)
