@@ -112,3 +112,48 @@ def test_interrupt_stops_the_probe_and_restores_the_state(tmp_path, after, stopp
     twin.execute("c 120")
     for x, y in zip(_arrays(twin.sim), _arrays(s.sim)):
         assert np.array_equal(x, y)
+
+
+def test_ctrl_c_at_the_prompt_stops_a_probe(tmp_path, capsys):
+    """At the prompt, SIGINT during PRObe sets the session's interrupt (as during Cycle)
+    instead of raising KeyboardInterrupt somewhere inside the probe."""
+    import os
+    import signal
+    from trubal import repl
+
+    class SignalAtFirstPoll(repl._Interrupt):
+        sent = False
+
+        def __call__(self):
+            if not self.sent:
+                self.sent = True
+                os.kill(os.getpid(), signal.SIGINT)     # Ctrl-C, once the probe cycles
+            return self.flag
+
+    stop = SignalAtFirstPoll()
+    s, out, err = session(tmp_path, EQUILIBRATED)
+    s.interrupt = stop
+    before = [a.copy() for a in _arrays(s.sim)]
+    assert repl.run_line(s, "probe e11", stop) is True
+    assert "probe E11 interrupted after 50 of 1250 cycles" in err.getvalue()
+    assert "<prompt>: interrupted" not in capsys.readouterr().err
+    for x, y in zip(before, _arrays(s.sim)):
+        assert np.array_equal(x, y)
+
+
+def test_probe_with_a_pore_fluid_leaves_the_fields_as_they_were(tmp_path):
+    """The direct method's per-pair pressure fields warm-start the next solves: the probe puts
+    them back too, so the cycles after it are those of a session that never probed."""
+    from helpers import small_deck
+    deck = small_deck(compaction=600) + "vis 0.5 method direct grid 8\ngrid 0 0 -1e-3 0 0 0\n" \
+        "c 40\n"
+    a, b = (Session(io.StringIO(), io.StringIO(), Options(workdir=str(tmp_path)))
+            for _ in range(2))
+    for s in (a, b):
+        for line in deck.strip().splitlines():
+            s.execute(line)
+    a.execute("probe e11")
+    a.execute("c 20")
+    b.execute("c 20")
+    for x, y in zip(_arrays(a.sim), _arrays(b.sim)):
+        assert np.array_equal(x, y)

@@ -335,6 +335,7 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
                 _write_tables(spec, base, [results[run_name(v)] for v in spec.runs()])
                 raise SweepInterrupted(counts, len(pending), skipped) from None
             finally:
+                stop.ignore()
                 _close(client, cluster)
     wall = time.perf_counter() - t0
     ordered = [results[run_name(v)] for v in spec.runs()]
