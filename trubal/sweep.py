@@ -288,13 +288,13 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
             pending.append((values, d))
     t0 = time.perf_counter()
     if pending:
-        from dask.distributed import as_completed
         counts = {"done": 0, "failed": 0}
         skipped = len(results)
         with _StopOnSignal() as stop:
             client = cluster = None
             futures = {}
             try:
+                from dask.distributed import as_completed
                 client, cluster = _client(scheduler, workers, connect_timeout)
                 # on the local cluster each worker gets its share of this machine's cores
                 threads = None if scheduler else max(1, (os.cpu_count() or 1)
@@ -317,18 +317,22 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
                         progress(counts, len(futures), skipped)
             except KeyboardInterrupt:
                 stop.ignore()
-                # the nannies say that they kill busy workers: that is what was asked for
-                logging.getLogger("distributed").setLevel(logging.ERROR)
+                # (the nannies would report the workers killed: that is what was asked for)
+                log = logging.getLogger("distributed")
+                level = log.level
+                log.setLevel(logging.ERROR)
                 if cluster is not None:
                     _end_local_workers(cluster)
                 elif futures:
-                    # a scheduler of one's own forgets the queued runs; those running go on
+                    # a remote scheduler drops the queued runs; running ones go on (Dask
+                    # cannot stop a running task)
                     try:
                         client.cancel(list(futures), force=True)
                     except Exception:    # the client is going anyway
                         pass
                 _close(client, cluster)
                 client = cluster = None
+                log.setLevel(level)
                 for values in spec.runs():
                     results.setdefault(run_name(values), {"status": "interrupted",
                                                           "parameters": values})
