@@ -512,9 +512,9 @@ class Session:
                          "material property; cycle at rest (or to the servo's target) until "
                          "the assembly settles, then probe again")
         if r["modulus"] < 0:
-            notes.append("the modulus is negative: the stress measure fell while the strain "
-                         "grew" + ("" if why else ", although the assembly was at rest (it "
-                                   "gave way under the increment)"))
+            notes.append("the modulus is negative: the stress measure changed against the "
+                         "strain increment" + ("" if why else ", although the assembly was "
+                                               "at rest (it gave way under the increment)"))
         return notes
 
     def do_wall(self, c):
