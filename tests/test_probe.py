@@ -157,3 +157,12 @@ def test_probe_with_a_pore_fluid_leaves_the_fields_as_they_were(tmp_path):
     b.execute("c 20")
     for x, y in zip(_arrays(a.sim), _arrays(b.sim)):
         assert np.array_equal(x, y)
+
+
+def test_a_loose_sample_just_generated_gets_a_note(tmp_path):
+    """GENerate places the spheres apart: no contact carries force, and a modulus of zero is
+    no property of an assembly."""
+    s, out, _ = session(tmp_path, "")
+    r, text = probe_text(s, out, "e11")
+    assert r["contacts"] == 0
+    assert "  note: no contact carries force: there is no assembly to measure" in text
