@@ -12,7 +12,7 @@ import sys
 from dataclasses import dataclass
 
 from . import report
-from .engine.simulation import EngineError, InstabilityError, Simulation
+from .engine.simulation import EngineError, InstabilityError, OutOfRange, Simulation
 from .engine.snapshot import SnapshotError
 from .history import History
 from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
@@ -128,7 +128,10 @@ class Session:
         if not handler:
             raise SessionError(f"{name} is recognised but not available in this version of "
                                f"trubal yet", "see 'help " + name + "'")
-        result = getattr(self, handler)(cmd)
+        try:
+            result = getattr(self, handler)(cmd)
+        except OutOfRange as e:
+            raise SessionError(*_range_message(e)) from None
         if name not in _UNCOUNTED:
             self.commands_done += 1
         return result
@@ -176,7 +179,7 @@ class Session:
         try:
             sim, _meta = Simulation.from_snapshot(path)
         except SnapshotError as e:
-            raise SessionError(str(e), "check the file name; SAve writes snapshots") from None
+            raise SessionError(str(e), _SNAPSHOT_ADVICE.get(e.kind, "")) from None
         # strains of this run are measured from the cell as restarted
         sim.scene.cell.reference_lengths = sim.scene.cell.lengths.copy()
         self.sim = sim
@@ -650,6 +653,59 @@ class Session:
                     return
         finally:
             self.call_depth = depth
+
+
+_SNAPSHOT_ADVICE = {
+    "missing": "check the file name; SAve writes snapshots",
+    "foreign": "check the file name: Restart reads the snapshots SAve writes",
+    "damaged": "restart from another snapshot, or run the deck that saved it again",
+    "version": "use the trubal that wrote the file, or run the deck that saved it again",
+    "invalid": "the file was made or edited by other means than SAve; restart from a "
+               "snapshot SAve wrote, or run the deck that saved it again",
+}
+
+
+def _range_message(e: OutOfRange):
+    """(message, suggestion) for a value the engine cannot hold, in the commands' words."""
+    q, v, lo, hi, c = e.quantity, e.value, e.low, e.high, e.context
+    if q == "cell_width":
+        name = "xyz"[c["axis"]] + "max"
+        return (f"{name} {v:g} is out of range: a cell width must lie between {lo:g} and "
+                f"{hi:g}, so that the cell's volume stays a finite number",
+                "choose length units in which the cell is nearer 1 (e.g. mm instead of m)")
+    if q == "box_request":
+        return (f"nbox {v:g} is out of range: give 0 (trubal chooses the boxes) or a whole "
+                f"number of boxes of at least 1",
+                "nbox is only a wish (see 'help Start'); e.g. start 240 240 240 0 305 0")
+    if q == "cell_to_radius":
+        width, radius = c["width"], c["radius"]
+        if c.get("grown"):
+            return (f"the cell has grown to a width of {width:g}, {v:.3g} times the smallest "
+                    f"radius {radius:g}; trubal resolves at most {hi:g} radii (a centre is "
+                    f"stored to about 16 digits of the cell width)",
+                    "stop the expansion earlier (GRID rates, or edmax of GAIN under servo)")
+        return (f"radius {radius:g} (size type {c['size_type']}) is too small for the cell: its "
+                f"largest width {width:g} is {v:.3g} radii, and trubal resolves at most "
+                f"{hi:g} (a centre is stored to about 16 digits of the cell width)",
+                f"give a radius of at least {width / hi:.3g}, or a smaller cell (Start)")
+    if q == "radius":
+        return (f"radius {v:g} is out of range for size type {c['size_type']} with density "
+                f"{c['density']:g}: a sphere's mass or moment of inertia would leave the "
+                f"range of the number format; with this density the radius must lie between "
+                f"{lo:.3g} and {hi:.3g}",
+                "choose length and mass units in which the radius and the density are nearer 1")
+    if q == "density":
+        return (f"density {v:g} is out of range for size type {c['size_type']} (radius "
+                f"{c['radius']:g}): a sphere's mass or moment of inertia would leave the range "
+                f"of the number format; with this radius the density must lie between "
+                f"{lo:.3g} and {hi:.3g}",
+                "choose length and mass units in which the radius and the density are nearer 1")
+    if q == "spheres":
+        gib = 2.0 ** 30
+        return (f"{v} spheres would need about {v * c['per_sphere'] / gib:.3g} GiB, more "
+                f"than this machine's {c['bytes'] / gib:.3g} GiB of memory: at most {hi} "
+                f"spheres fit ({c['existing']} exist)", "generate fewer spheres")
+    return str(e), ""                                 # pragma: no cover (a new quantity)
 
 
 def command_names():

@@ -6,6 +6,8 @@ spheres have moved far enough that a pair outside could have come within range. 
 sphere are kept sorted by j, so the rebuilt list can inherit the shear force of every pair that
 survives by a linear merge, and so that results never depend on box order.
 """
+import math
+
 import numba as nb
 import numpy as np
 
@@ -19,11 +21,14 @@ def box_layout(lengths, reach, n_spheres, requested):
     ratio = np.asarray(lengths, dtype=float) / reach
     if not np.all(np.isfinite(ratio)):
         raise ValueError("cell widths and reach must be finite")
-    layout = np.maximum(1, np.floor(ratio)).astype(np.int64)
+    # in Python's integers: boxes per direction in a cell many reaches wide overflow int64,
+    # and so would their product long before that
+    layout = [max(1, int(math.floor(r))) for r in ratio.tolist()]
     cap = max(27, 2 * n_spheres)
-    while np.prod(layout) > cap:
-        k = int(np.argmax(layout))
+    while math.prod(layout) > cap:
+        k = layout.index(max(layout))
         layout[k] = max(1, layout[k] // 2)
+    layout = np.array(layout, np.int64)
     total = int(np.prod(layout))
     note = ""
     if requested and requested != total:

@@ -121,6 +121,94 @@ class EngineError(Exception):
     """A request the engine refuses; the scene is unchanged."""
 
 
+class OutOfRange(EngineError):
+    """A value outside what the engine can hold or compute with in double precision.
+
+    ``quantity`` names it (one of RANGE_QUANTITIES), ``value`` is what was asked for,
+    ``low`` and ``high`` bound what would be accepted (None where that side is open) and
+    ``context`` holds what the range depends on (the axis, the density, ...), so that the
+    caller can word the refusal in its user's terms."""
+
+    def __init__(self, quantity, value, low=None, high=None, **context):
+        self.quantity, self.value, self.low, self.high = quantity, value, low, high
+        self.context = context
+        lo = "" if low is None else f"at least {low:.3g}"
+        hi = "" if high is None else f"at most {high:.3g}"
+        span = " and ".join(t for t in (lo, hi) if t)
+        super().__init__(f"{quantity.replace('_', ' ')} {value:.6g} is out of range: it must "
+                         f"be {span}")
+
+
+# quantities an OutOfRange may carry
+RANGE_QUANTITIES = (
+    "cell_width",       # a width of the cell (context: axis 0, 1, 2)
+    "cell_to_radius",   # largest width over smallest radius (context: width, radius, grown)
+    "radius",           # a radius whose mass or inertia would leave the number range
+                        # (context: density, size_type)
+    "density",          # a density that would (context: radius, size_type)
+    "spheres",          # spheres in the scene, above what memory can hold (context: bytes)
+    "box_request",      # nbox
+)
+# Cell widths: the volume (a product of three) and every width stay finite, normal numbers.
+WIDTH_RANGE = (1e-100, 1e100)
+# The largest cell width over the smallest radius: a centre is stored to about 1e-16 of the
+# cell width, so at this ratio a contact's overlap is still known to about 1e-7 of a radius.
+CELL_TO_RADIUS_MAX = 1e9
+# Masses and moments of inertia are kept this far inside the double-precision range, so that
+# the time step and dt / m, dt / I are finite, normal numbers.
+MASS_RANGE = (1e-300, 1e300)
+# Memory a sphere costs with its share of the pair list and the run's buffers (an estimate
+# with room to spare, for the refusal of a GENerate that could never fit).
+BYTES_PER_SPHERE = 2048
+# Candidates drawn at once by GENerate (only a generation of millions reaches it).
+MAX_CANDIDATE_BATCH = 1 << 24
+_MASS_PER_R3 = 4.0 / 3.0 * math.pi       # mass = this x density x r^3
+_INERTIA_PER_R5 = 0.4 * _MASS_PER_R3     # inertia = this x density x r^5
+
+
+def _log_range(coefficient, power, lo=MASS_RANGE[0], hi=MASS_RANGE[1]):
+    """log10 of the (low, high) x for which lo <= coefficient x^power <= hi."""
+    c = math.log10(coefficient)
+    return (math.log10(lo) - c) / power, (math.log10(hi) - c) / power
+
+
+def _pow10(x):
+    return 10.0 ** min(max(x, -307.0), 308.0)
+
+
+def radius_range(density):
+    """The radii for which spheres of ``density`` have a mass and an inertia in MASS_RANGE."""
+    a = _log_range(_MASS_PER_R3 * density, 3)
+    b = _log_range(_INERTIA_PER_R5 * density, 5)
+    return _pow10(max(a[0], b[0])), _pow10(min(a[1], b[1]))
+
+
+def density_range(radius):
+    """The densities for which spheres of ``radius`` have a mass and an inertia in MASS_RANGE."""
+    lr = math.log10(radius)
+    lo = max(math.log10(MASS_RANGE[0] / _MASS_PER_R3) - 3 * lr,
+             math.log10(MASS_RANGE[0] / _INERTIA_PER_R5) - 5 * lr)
+    hi = min(math.log10(MASS_RANGE[1] / _MASS_PER_R3) - 3 * lr,
+             math.log10(MASS_RANGE[1] / _INERTIA_PER_R5) - 5 * lr)
+    return _pow10(lo), _pow10(hi)
+
+
+def _mass_in_range(radius, density):
+    lr, ld = math.log10(radius), math.log10(density)
+    lo, hi = math.log10(MASS_RANGE[0]), math.log10(MASS_RANGE[1])
+    m = math.log10(_MASS_PER_R3) + ld + 3 * lr
+    i = math.log10(_INERTIA_PER_R5) + ld + 5 * lr
+    return lo <= m <= hi and lo <= i <= hi
+
+
+def memory_bytes():
+    """Physical memory of this machine (0 when it cannot be told)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):    # pragma: no cover (not POSIX)
+        return 0
+
+
 class InstabilityError(EngineError):
     """The run stopped because the state stopped making physical sense."""
 
@@ -217,10 +305,14 @@ class _Watch:
 class Simulation:
     def __init__(self, lengths, max_spheres: int, box_request: int = 0, seed: int = DEFAULT_SEED):
         lengths = [float(v) for v in lengths]
-        for k, v in zip("xyz", lengths):
+        for axis, (k, v) in enumerate(zip("xyz", lengths)):
             _finite_positive(f"{k}max", v)
+            if not WIDTH_RANGE[0] <= v <= WIDTH_RANGE[1]:
+                raise OutOfRange("cell_width", v, *WIDTH_RANGE, axis=axis)
         if int(max_spheres) != max_spheres or max_spheres < 1:
             raise EngineError(f"nball must be a whole number of at least 1 (got {max_spheres:g})")
+        if int(box_request) != box_request or box_request < 0:
+            raise OutOfRange("box_request", box_request, 0)
         self.scene = Scene(cell=Cell(np.array(lengths)), max_spheres=int(max_spheres),
                            box_request=int(box_request))
         self.rng = np.random.Generator(np.random.PCG64(seed))
@@ -234,13 +326,36 @@ class Simulation:
     # ----- materials and settings -------------------------------------------------------
     def set_radius(self, radius, size_type):
         _finite_positive("radius", radius)
-        self.scene.materials.radius[_type("isize", size_type)] = radius
+        t = _type("isize", size_type)
+        self._check_scale(radius, t)
+        self.scene.materials.radius[t] = radius
 
     def set_density(self, density, size_type):
         _finite_positive("density", density)
         t = _type("isize", size_type)
+        s = self.scene.spheres
+        radii = set(s.radius[s.size_type == t].tolist()) if s.count else set()
+        table = self.scene.materials.radius[t]
+        if table > 0.0:
+            radii.add(float(table))
+        for r in sorted(radii):
+            if not _mass_in_range(r, density):
+                raise OutOfRange("density", density, *density_range(r), radius=r,
+                                 size_type=t)
         self.scene.materials.density[t] = density
         self._refresh_masses()
+
+    def _check_scale(self, radius, size_type):
+        """Refuse a radius the cell or the number format cannot resolve (OutOfRange)."""
+        lengths = self.scene.cell.lengths[:2] if self.planar else self.scene.cell.lengths
+        width = float(lengths.max())
+        if width / radius > CELL_TO_RADIUS_MAX:
+            raise OutOfRange("cell_to_radius", width / radius, None, CELL_TO_RADIUS_MAX,
+                             width=width, radius=radius, size_type=size_type, grown=False)
+        density = self.scene.materials.density[size_type]
+        if density > 0.0 and not _mass_in_range(radius, density):
+            raise OutOfRange("radius", radius, *radius_range(density), density=float(density),
+                             size_type=size_type)
 
     def _pair_table(self, table, value, a, b):
         a = _type("isurf", a)
@@ -426,6 +541,7 @@ class Simulation:
         r = self.scene.materials.radius[t]
         if r <= 0.0:
             raise EngineError(f"no radius is defined for size type {t}: give RAdius r {t} first")
+        self._check_scale(float(r), t)
         rho = self.scene.materials.density[t]
         return t, r, 4.0 / 3.0 * np.pi * rho * r ** 3
 
@@ -437,9 +553,16 @@ class Simulation:
         self._check_room(n)
         t, r, m = self._new_sphere_props(size_type, surface_type)
         cell = self.scene.cell
-        if 2 * r >= cell.lengths.min():
+        # in 2-D mode every centre lies on the mid-plane: z is no width a sphere must fit in
+        widths = cell.lengths[:2] if self.planar else cell.lengths
+        if 2 * r >= widths.min():
             raise EngineError(f"spheres of radius {r:g} do not fit in a cell of width "
-                              f"{cell.lengths.min():g}")
+                              f"{widths.min():g}")
+        memory = memory_bytes()
+        if memory and (self.scene.spheres.count + n) * BYTES_PER_SPHERE > memory:
+            raise OutOfRange("spheres", self.scene.spheres.count + n, None,
+                             memory // BYTES_PER_SPHERE, bytes=memory, per_sphere=BYTES_PER_SPHERE,
+                             existing=self.scene.spheres.count)
         max_tries = max_tries or (200 * n + 10000)
         s = self.scene.spheres
         placed_all = []
@@ -448,7 +571,7 @@ class Simulation:
         planar_z = 0.5 * cell.lengths[2] if self.planar else -1.0
         existing_pos, existing_rad = s.position, s.radius
         while placed < n and tries < max_tries:
-            batch = min(max(4 * (n - placed), 64), max_tries - tries)
+            batch = min(max(4 * (n - placed), 64), max_tries - tries, MAX_CANDIDATE_BATCH)
             cand = self.rng.random((batch, 3))
             new, used = place_spheres(existing_pos, existing_rad, cell.lengths,
                                       cell.shear_step, cand, r, n - placed, planar_z)
@@ -468,8 +591,9 @@ class Simulation:
     def discard_random(self, n):
         if int(n) != n or n < 0:
             raise EngineError(f"Gen Seed needs a whole number >= 0 (got {n:g})")
-        # TRUBAL draws one number at a time; we discard n uniform draws
-        self.rng.random(int(n))
+        # TRUBAL draws one number at a time; we discard n uniform draws (each takes one step
+        # of the generator, so advancing it leaves the state drawing them would)
+        self.rng.bit_generator.advance(int(n))
 
     def create(self, x, y, z, size_type, surface_type):
         """Place one sphere; returns the numbers (0-based) of spheres it overlaps (allowed,
@@ -836,6 +960,10 @@ class Simulation:
         # in 2-D mode every z is the same, so the z width needs no room for images
         widths = cell.lengths[:2] if self.planar else cell.lengths
         rmin, rmax = float(s.radius.min()), float(s.radius.max())
+        if not float(widths.max()) / rmin <= CELL_TO_RADIUS_MAX:    # (grown under strain)
+            raise OutOfRange("cell_to_radius", float(widths.max()) / rmin, None,
+                             CELL_TO_RADIUS_MAX, width=float(widths.max()), radius=rmin,
+                             size_type=None, grown=True)
         skin, margin, reach = self._reach_of(rmin, rmax, float(widths.min()))
         if widths.min() <= 2.0 * reach or skin < 1e-3 * rmin:
             lub = self.scene.lubrication
@@ -977,7 +1105,16 @@ class Simulation:
         if not mass_ok:
             s = self.scene.spheres
             types = sorted(set(int(t) for t in s.size_type[s.mass <= 0.0]))
-            raise EngineError(f"no density is defined for size type(s) {types}: give Density first")
+            rho = self.scene.materials.density
+            unset = [t for t in types if rho[t] <= 0.0]
+            if unset:
+                raise EngineError(f"no density is defined for size type(s) {unset}: give "
+                                  f"Density first")
+            low = s.mass <= 0.0
+            raise EngineError(f"spheres of size type(s) {types} have a zero mass although their "
+                              f"density is set: their radius (smallest "
+                              f"{float(s.radius[low].min()):g}) is too small for the number "
+                              f"format")
         if not math.isfinite(critical):
             raise EngineError("no contact stiffness is defined for the surface types present: "
                               "give Normal and SHear first")
@@ -1302,19 +1439,52 @@ class Simulation:
         sim = cls.__new__(cls)
         sim.scene = scene
         sim.rng = np.random.Generator(np.random.PCG64())
+        meta = extra["meta"]
+        if not isinstance(meta, dict):
+            raise snapshot.SnapshotError(f"{path} holds an impossible state: its extra metadata "
+                                         f"is not an object", "invalid")
         try:
-            sim.rng.bit_generator.state = extra["meta"]["rng"]
+            sim.rng.bit_generator.state = meta["rng"]
         except (KeyError, TypeError, ValueError):
             raise snapshot.SnapshotError(f"{path}: its random-number state is damaged") from None
-        sim.planar = bool(extra["meta"].get("planar", False))
-        win = extra["meta"].get("window")
+        planar = meta.get("planar", False)
+        win = meta.get("window")
+        if type(planar) is not bool or not (win is None or (
+                isinstance(win, list) and len(win) == 6
+                and all(type(v) in (int, float) and math.isfinite(v) for v in win))):
+            raise snapshot.SnapshotError(f"{path} holds an impossible state: its 2-D flag or "
+                                         f"Window is malformed", "invalid")
+        sim.planar = planar
         sim.window = None if win is None else tuple(float(v) for v in win)
         sim.box_note = ""
         sim.notes = []
         sim._layout = None
         sim._plan = sim._recovery = None
-        key = extra["meta"].get("lubrication_work_key")
+        key = meta.get("lubrication_work_key")
         work = extra.get("arrays", {}).get("lubrication_work")
         if key is not None and work is not None and work.dtype == np.float64 and work.ndim == 1:
-            sim._lub_work, sim._lub_key = work.copy(), tuple(int(v) for v in key)
-        return sim, extra["meta"]
+            if not sim._lubrication_work_fits(key, work):
+                raise snapshot.SnapshotError(f"{path} holds an impossible state: its "
+                                             f"lubrication work array does not match its "
+                                             f"method, grid and pairs", "invalid")
+            sim._lub_work, sim._lub_key = work.copy(), tuple(key)
+        return sim, meta
+
+    def _lubrication_work_fits(self, key, work):
+        """Whether a stored work array of the direct method has the layout make_work gives
+        for its method, grid and the scene's pairs (the kernels index it by its header)."""
+        from ..lubrication.constants import M_DIRECT
+        from .lubrication_pass import LW_CHUNKS, LW_HEADER, LW_PAIRS, LW_SLOT, make_work
+        if not (isinstance(key, list) and len(key) == 2 and all(type(v) is int for v in key)):
+            return False
+        method, grid = key
+        if method != M_DIRECT or not 2 <= grid <= MAX_REYNOLDS_GRID:
+            return False
+        if work.shape[0] < LW_HEADER or not np.all(np.isfinite(work)):
+            return False
+        pairs = work[LW_PAIRS]
+        if pairs != int(pairs) or not 0 <= pairs <= work.shape[0]:
+            return False
+        fresh = make_work(method, grid, int(pairs))
+        return (work.shape == fresh.shape
+                and np.array_equal(work[LW_CHUNKS:LW_SLOT + 1], fresh[LW_CHUNKS:LW_SLOT + 1]))
