@@ -260,6 +260,11 @@ def _shown(value):
     return f"{json.dumps(value)[:40]}, {kind}"
 
 
+def _item(x):
+    """A numpy scalar as plain Python writes it (-1.0, nan, 7)."""
+    return repr(x.item() if hasattr(x, "item") else x)
+
+
 class _Invalid(ValueError):
     """What is impossible about the state a file holds (worded for the message)."""
 
@@ -343,7 +348,7 @@ def _finite(name, v):
     bad = ~np.isfinite(v)
     if bad.any():
         at = np.argwhere(bad)[0]
-        raise _Invalid(f"{name}{list(at.tolist())} is {v[tuple(at)]!r} (not a finite number)")
+        raise _Invalid(f"{name}{list(at.tolist())} is {_item(v[tuple(at)])} (not a finite number)")
 
 
 def _within(name, v, low=None, high=None, what=""):
@@ -356,7 +361,7 @@ def _within(name, v, low=None, high=None, what=""):
         bad |= v > high
     if bad.any():
         at = np.argwhere(bad)[0]
-        raise _Invalid(f"{name}{list(at.tolist())} is {v[tuple(at)]!r} ({what})")
+        raise _Invalid(f"{name}{list(at.tolist())} is {_item(v[tuple(at)])} ({what})")
 
 
 def _number(meta, key, low=-math.inf, high=math.inf, whole=False, what="", default=None):
@@ -403,7 +408,7 @@ def _validate(a: dict, meta: dict, n: int):
     _finite("spheres.radius", r)
     if (r <= 0.0).any():
         k = int(np.argmax(r <= 0.0))
-        raise _Invalid(f"spheres.radius[{k}] is {r[k]!r} (a radius is greater than 0)")
+        raise _Invalid(f"spheres.radius[{k}] is {_item(r[k])} (a radius is greater than 0)")
     _within("spheres.mass", a["spheres.mass"], 0.0, None, "a mass is 0 or more")
     _within("spheres.inertia", a["spheres.inertia"], 0.0, None, "an inertia is 0 or more")
     for f in ("size_type", "surface_type"):
@@ -422,7 +427,7 @@ def _validate(a: dict, meta: dict, n: int):
         bad = used & ~((nu > -1.0) & (nu < 0.5))
         if bad.any():
             k = int(np.argmax(bad))
-            raise _Invalid(f"materials.hertz_poisson[{k}] is {nu[k]!r} (Poisson's ratio lies "
+            raise _Invalid(f"materials.hertz_poisson[{k}] is {_item(nu[k])} (Poisson's ratio lies "
                            f"in (-1, 0.5))")
     # the pair list: K spheres (the count when it was built), CSR rows, i < j < K
     start, first, second = a["contacts.start"], a["contacts.first"], a["contacts.second"]
