@@ -96,8 +96,8 @@ def test_case_runs_or_stops_with_a_message(outcomes, name):
 
 
 def test_box_layout_of_a_cell_far_wider_than_int64_counts():
-    for width in (1e12, 1e30, 1e300):
-        layout, _ = box_layout([width] * 3, 21.0, 305, 27)
+    for width, reach in ((1e12, 21.0), (1e30, 21.0), (1e300, 21.0), (1e300, 1e-300)):
+        layout, _ = box_layout([width] * 3, reach, 305, 27)
         assert layout.dtype == np.int64 and np.all(layout >= 1)
         assert int(np.prod(layout)) <= 2 * 305
 

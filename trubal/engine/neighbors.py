@@ -18,12 +18,14 @@ def box_layout(lengths, reach, n_spheres, requested):
     """Boxes per direction: as many as fit with a side of at least ``reach``, capped so the
     table stays near the number of spheres.  Returns (layout, note) where the note explains a
     departure from the Start request (nbox)."""
-    ratio = np.asarray(lengths, dtype=float) / reach
-    if not np.all(np.isfinite(ratio)):
-        raise ValueError("cell widths and reach must be finite")
+    with np.errstate(over="ignore"):     # (a ratio past the float range is inf, handled below)
+        ratio = np.asarray(lengths, dtype=float) / reach
+    if np.any(np.isnan(ratio)) or not (reach > 0.0):
+        raise ValueError("cell widths and reach must be numbers, the reach above 0")
     # in Python's integers: boxes per direction in a cell many reaches wide overflow int64,
-    # and so would their product long before that
-    layout = [max(1, int(math.floor(r))) for r in ratio.tolist()]
+    # and so would their product long before that (a ratio too large for a float, from a
+    # reach that underflows, is halved from 2**62 down like any other)
+    layout = [max(1, int(math.floor(min(r, 2.0 ** 62)))) for r in ratio.tolist()]
     cap = max(27, 2 * n_spheres)
     while math.prod(layout) > cap:
         k = layout.index(max(layout))

@@ -106,7 +106,7 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
 
 
 def save(path: str, scene: Scene, extra: dict):
-    write_arrays(path, to_arrays(scene, extra))
+    _write(path, to_arrays(scene, extra))
 
 
 _HOST = socket.gethostname().replace("/", "_") or "host"
@@ -167,6 +167,10 @@ def write_arrays(path: str, arrays: dict):
     replaced keeps its mode.  On any error or interrupt the temporary file is removed."""
     arrays = {k: v for k, v in arrays.items() if k != "checksum"}
     arrays["checksum"] = _checksum(arrays)
+    _write(path, arrays)
+
+
+def _write(path, arrays):
     remove_stale_temporaries(path)
     tmp = _temp_name(path)
     try:
