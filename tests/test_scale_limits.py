@@ -59,8 +59,11 @@ CHILD = textwrap.dedent("""
     for name in sys.argv[2:]:
         print(json.dumps({"started": name}), flush=True)
         out, err = io.StringIO(), io.StringIO()
-        code = run_deck(f"{folder}/{name}.dat", options=Options(workdir=folder), out=out,
-                        err=err)
+        try:
+            code = run_deck(f"{folder}/{name}.dat", options=Options(workdir=folder), out=out,
+                            err=err)
+        except Exception as e:       # (a traceback: the test reports it)
+            code = f"raised {type(e).__name__}: {e}"
         print(json.dumps({"name": name, "code": code, "err": err.getvalue()}), flush=True)
 """)
 
@@ -70,24 +73,29 @@ def outcomes(tmp_path_factory):
     folder = tmp_path_factory.mktemp("scale")
     for name, (deck, _, _) in CASES.items():
         (folder / f"{name}.dat").write_text(deck)
-    p = subprocess.run([sys.executable, "-c", CHILD, str(folder), *CASES], capture_output=True,
-                       text=True, timeout=600)
-    results, last = {}, None
-    for line in p.stdout.splitlines():
-        row = json.loads(line)
-        if "started" in row:
-            last = row["started"]
-        else:
-            results[row["name"]] = row
-    results["_child"] = (p.returncode, last, p.stderr[-3000:])
+    results, todo = {}, list(CASES)
+    while todo:      # a child that crashes is noted, and the next one takes the rest
+        p = subprocess.run([sys.executable, "-c", CHILD, str(folder), *todo],
+                           capture_output=True, text=True, timeout=600)
+        last = None
+        for line in p.stdout.splitlines():
+            row = json.loads(line)
+            if "started" in row:
+                last = row["started"]
+            else:
+                results[row["name"]] = row
+        if last is None or last in results:
+            break
+        results[last] = {"crashed": f"the child died (status {p.returncode}) in {last}:\n"
+                                    f"{p.stderr[-3000:]}"}
+        todo = todo[todo.index(last) + 1:]
     return results
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_case_runs_or_stops_with_a_message(outcomes, name):
-    code, last, stderr = outcomes["_child"]
-    assert name in outcomes, f"the child died (status {code}) in {last}:\n{stderr}"
     row = outcomes[name]
+    assert "crashed" not in row, row["crashed"]
     _, want, fragments = CASES[name]
     assert row["code"] == want, row["err"]
     assert "Traceback" not in row["err"] and "numpy" not in row["err"], row["err"]
