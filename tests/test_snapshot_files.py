@@ -457,16 +457,22 @@ def impossible(tmp_path_factory, good):
             arrays = {k: z[k] for k in z.files}
         change(arrays)
         snapshot.write_arrays(str(folder / f"{name}.sav"), arrays)
-    p = subprocess.run([sys.executable, "-c", CHILD, str(folder), *IMPOSSIBLE],
-                       capture_output=True, text=True, timeout=600)
-    rows, last = {}, None
-    for line in p.stdout.splitlines():
-        row = json.loads(line)
-        if "started" in row:
-            last = row["started"]
-        else:
-            rows[row["name"]] = row
-    rows["_child"] = (p.returncode, last, p.stderr[-3000:])
+    rows, todo = {}, list(IMPOSSIBLE)
+    while todo:      # a child that crashes is noted, and the next one takes the rest
+        p = subprocess.run([sys.executable, "-c", CHILD, str(folder), *todo],
+                           capture_output=True, text=True, timeout=600)
+        last = None
+        for line in p.stdout.splitlines():
+            row = json.loads(line)
+            if "started" in row:
+                last = row["started"]
+            else:
+                rows[row["name"]] = row
+        if last is None or last in rows:
+            break
+        rows[last] = {"name": last, "outcome": f"crashed (status {p.returncode}): "
+                                               f"{p.stderr[-2000:]}"}
+        todo = todo[todo.index(last) + 1:]
     return rows
 
 
@@ -481,8 +487,6 @@ def test_the_writer_makes_files_that_pass_their_checksum(tmp_path, good):
 
 @pytest.mark.parametrize("name", list(IMPOSSIBLE))
 def test_impossible_contents_are_refused_on_restart(impossible, name):
-    code, last, stderr = impossible["_child"]
-    assert name in impossible, f"the child died (status {code}) in {last}:\n{stderr}"
     row = impossible[name]
     TRIED.append(name)
     assert row["outcome"] == "refused", row
