@@ -657,7 +657,7 @@ class Session:
 
 _SNAPSHOT_ADVICE = {
     "missing": "check the file name; SAve writes snapshots",
-    "foreign": "check the file name: Restart reads the snapshots SAve writes",
+    "foreign": "check the file name; SAve writes snapshots",
     "damaged": "restart from another snapshot, or run the deck that saved it again",
     "version": "use the trubal that wrote the file, or run the deck that saved it again",
     "invalid": "the file was made or edited by other means than SAve; restart from a "
