@@ -202,11 +202,11 @@ def _mass_in_range(radius, density):
 
 
 def memory_bytes():
-    """Physical memory of this machine (0 when it cannot be told)."""
+    """Physical memory of this machine (1 TiB assumed when it cannot be told)."""
     try:
         return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):    # pragma: no cover (not POSIX)
-        return 0
+        return 1 << 40
 
 
 class InstabilityError(EngineError):
@@ -559,17 +559,28 @@ class Simulation:
             raise EngineError(f"spheres of radius {r:g} do not fit in a cell of width "
                               f"{widths.min():g}")
         memory = memory_bytes()
-        if memory and (self.scene.spheres.count + n) * BYTES_PER_SPHERE > memory:
+        if (self.scene.spheres.count + n) * BYTES_PER_SPHERE > memory:
             raise OutOfRange("spheres", self.scene.spheres.count + n, None,
-                             memory // BYTES_PER_SPHERE, bytes=memory, per_sphere=BYTES_PER_SPHERE,
-                             existing=self.scene.spheres.count)
+                             memory // BYTES_PER_SPHERE, bytes=memory,
+                             per_sphere=BYTES_PER_SPHERE, existing=self.scene.spheres.count)
         max_tries = max_tries or (200 * n + 10000)
         s = self.scene.spheres
-        placed_all = []
-        placed = 0
-        tries = 0
         planar_z = 0.5 * cell.lengths[2] if self.planar else -1.0
-        existing_pos, existing_rad = s.position, s.radius
+        try:
+            placed_all, tries = self._place(n, r, planar_z, s.position, s.radius, max_tries)
+        except MemoryError:
+            raise EngineError(f"there is not enough free memory to place {n} more spheres; "
+                              f"generate fewer at a time") from None
+        pts = np.concatenate(placed_all) if placed_all else np.zeros((0, 3))
+        s.append(pts, r, m, t, int(surface_type))
+        self.scene.contacts.valid = False
+        return pts.shape[0], tries
+
+    def _place(self, n, r, planar_z, existing_pos, existing_rad, max_tries):
+        """GENerate's candidates, batch by batch: (arrays of centres placed, tries)."""
+        cell = self.scene.cell
+        placed_all = []
+        placed = tries = 0
         while placed < n and tries < max_tries:
             batch = min(max(4 * (n - placed), 64), max_tries - tries, MAX_CANDIDATE_BATCH)
             cand = self.rng.random((batch, 3))
@@ -583,10 +594,7 @@ class Simulation:
                 existing_rad = np.concatenate([existing_rad, np.full(new.shape[0], r)])
             if used < batch:
                 break
-        pts = np.concatenate(placed_all) if placed_all else np.zeros((0, 3))
-        s.append(pts, r, m, t, int(surface_type))
-        self.scene.contacts.valid = False
-        return pts.shape[0], tries
+        return placed_all, tries
 
     def discard_random(self, n):
         if int(n) != n or n < 0:
