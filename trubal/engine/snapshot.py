@@ -236,7 +236,7 @@ def load(path: str):
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise SnapshotError(f"{path} is not a trubal snapshot", "foreign")
     version = meta.get("version")
-    if type(version) is not int:     # (not 1.0, "1", [1] or true, which compare equal or print alike)
+    if type(version) is not int:     # (1.0, "1", [1], true compare equal or print alike)
         raise SnapshotError(f"{path}: its version field is malformed ({_shown(version)}; a "
                             f"snapshot's version is a whole number, {VERSION} for this trubal)",
                             "version")
