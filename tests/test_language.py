@@ -239,17 +239,19 @@ def test_a_huge_file_name_is_shortened_in_session_messages(tmp_path):
             assert "(100000 characters)" in e.message
 
 
-def test_gen_seed_beyond_the_engine_limit_is_refused_with_the_limit(tmp_path):
+def test_gen_seed_takes_any_count_at_once_and_refuses_a_negative_one(tmp_path):
     """Before, `gen seed 1e12` was a numpy MemoryError/ValueError traceback."""
     import io
-    from trubal.engine.simulation import Simulation
+    import time
     from trubal.session import Options, Session, SessionError
     s = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
     s.execute("start 40 40 40 27 12 0")
-    limit = Simulation.MAX_DISCARD
+    t0 = time.perf_counter()
+    s.execute("gen seed 1e15")
+    assert time.perf_counter() - t0 < 5.0
     with pytest.raises(SessionError) as e:
-        s.execute(f"gen seed {limit + 1}")
-    assert f"from 0 to {limit} (got {limit + 1})" in e.value.message
+        s.execute("gen seed -1")
+    assert "at least 0 (got -1)" in e.value.message
     s.execute("gen seed 17")
 
 
