@@ -31,9 +31,10 @@ def main(ctx):
 @main.command()
 @click.argument("decks", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("--strict", is_flag=True, help="Treat a line that is no command as an error.")
-@click.option("--quiet", "-q", is_flag=True, help="Print only warnings and errors.")
-@click.option("--history-every", default=50, show_default=True,
-              help="Cycles between regular history rows.")
+@click.option("--quiet", "-q", is_flag=True,
+              help="Print only warnings and errors (no results, notes or progress).")
+@click.option("--history-every", type=click.IntRange(min=1), default=50, show_default=True,
+              help="Cycles between regular history rows (1 or more).")
 @click.option("--output-dir", type=click.Path(file_okay=False), default=".",
               help="Folder for histories, snapshots and TRUBAL.OUT (default: here).")
 @click.option("--set", "assignments", multiple=True, metavar="NAME=VALUE",
@@ -47,12 +48,20 @@ def run(decks, strict, quiet, history_every, output_dir, assignments, vtk_every)
     On a terminal a Cycle longer than a second shows a progress bar (on stderr; not with
     --quiet); without a terminal nothing extra is printed.
 
-    Exit status: 0 done, 2 an error in a deck, 3 the run became unstable, 130 interrupted."""
+    Exit status: 0 done, 2 an error in a deck or in writing its files (a full disk, a folder
+    that cannot be written, a file another run is writing), 3 the run became unstable, 130
+    interrupted."""
     from .batch import run_deck
     from .progress import CycleProgress
     from .session import Options
-    os.makedirs(output_dir, exist_ok=True)
-    opts = Options(history_every=history_every, workdir=output_dir, vtk_every=vtk_every)
+    try:
+        os.makedirs(output_dir, exist_ok=True)
+    except OSError as e:
+        click.echo(f"error: cannot create the output folder {output_dir}: {e.strerror}\n"
+                   f"  suggestion: give --output-dir a folder that can be written", err=True)
+        sys.exit(2)
+    opts = Options(history_every=history_every, workdir=output_dir, vtk_every=vtk_every,
+                   quiet=quiet)
     out = open(os.devnull, "w") if quiet else sys.stdout
     progress = None if quiet else CycleProgress()
     progress = progress if progress is not None and progress.enabled else None

@@ -17,6 +17,7 @@ from .engine.snapshot import SnapshotError
 from .history import History
 from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
 from .language.syntax import Command, InputError
+from .outfile import OutputError, OutputFile
 
 LOG_FILE = "TRUBAL.OUT"
 
@@ -62,6 +63,7 @@ class Options:
     history_every: int = 50      # cycles between regular history rows
     workdir: str = "."
     vtk_every: int = 0           # `trubal run --vtk-every N`: a VTK series every N cycles
+    quiet: bool = False          # `trubal run --quiet`: no notes (warnings and errors only)
 
 
 class Session:
@@ -88,19 +90,34 @@ class Session:
     def say(self, text, printed=False):
         print(text, file=self.out)
         if self.log_fh and (self.log_all or printed):
-            self.log_fh.write(text + "\n")
+            self._log_write(text + "\n")
 
     def warn(self, text):
-        print(text, file=self.err)
+        """A warning, or a note (text beginning 'note:', which --quiet leaves out)."""
+        if not (self.options.quiet and text.startswith("note:")):
+            print(text, file=self.err)
         if self.log_fh and self.log_all:
-            self.log_fh.write(text + "\n")
+            self._log_write(text + "\n")
+
+    def _log_write(self, text):
+        try:
+            self.log_fh.write(text)
+        except OutputError as e:
+            # the log is given up, so that the session can go on (the error says so)
+            self.log_fh.close()
+            self.log_fh = None
+            e.suggestion = (f"{e.suggestion}; the log is closed now, give Log On again to "
+                            f"reopen it")
+            raise
 
     def close(self):
+        """Close the files of the run; never raises (their rows are on disk already)."""
         if self.history:
             self.history.close()
         if self.log_fh:
             self.log_fh.close()
             self.log_fh = None
+        self._stop_series()
 
     def flush(self):
         if self.history:
@@ -114,8 +131,14 @@ class Session:
         cmd = parse_line(line)
         if cmd is None:
             return None
+        try:
+            return self._carry_out(cmd, line)
+        except OutputError as e:
+            raise SessionError(e.message, e.suggestion) from None
+
+    def _carry_out(self, cmd, line):
         if self.log_fh and self.log_all:
-            self.log_fh.write(line.rstrip("\n") + "\n")
+            self._log_write(line.rstrip("\n") + "\n")
         name = cmd.name
         if self.sim is None or name in _ORDERED:
             self._check_order(cmd)
@@ -214,7 +237,8 @@ class Session:
     def _log(self, on: bool):
         if on:
             if self.log_fh is None:
-                self.log_fh = open(os.path.join(self.options.workdir, LOG_FILE), "a")
+                self.log_fh = OutputFile(os.path.join(self.options.workdir, LOG_FILE),
+                                         append=True)
             self.log_all = True
         else:
             self.log_all = False
@@ -300,9 +324,13 @@ class Session:
         if every < 1:
             every = 1
         progress = self.progress
+        # a VTK series is written exactly at the multiples of its interval: chunks end there
+        # too (the numbers do not depend on where the chunks end)
+        vtk_every = self._vtk_interval(sim)
+        chunk = (every, vtk_every) if vtk_every and vtk_every != every else every
         # nothing to do between chunks without a history, progress display or VTK series
         after_chunk = None
-        if self.history or progress or options.vtk_every > 0 or self.vtk_series is not None:
+        if self.history or progress or vtk_every:
             start_cycle = sim.scene.cycle
 
             def after_chunk(s):
@@ -314,12 +342,15 @@ class Session:
         if progress is not None:
             self._progress_hook("start", n, targets, sim)
         note_before = sim.box_note
+        cycle_before = sim.scene.cycle
         try:
-            rep = sim.cycle(n, targets, after_chunk, self.interrupt, every, self._resume)
+            rep = sim.cycle(n, targets, after_chunk, self.interrupt, chunk, self._resume)
         except InstabilityError:
             self.flush()
             raise
         finally:
+            if sim.scene.cycle != cycle_before:   # (also when a file failed part way)
+                self.unsaved = True
             if progress is not None:
                 self._progress_hook("end")
             if sim.box_note != note_before and sim.box_note:
@@ -536,18 +567,16 @@ class Session:
                                "state has been saved", "give Plot SAve, Cycle n, then Plot Rdisp")
         if ("Wall" in drawn or "WCap" in drawn) and not sim.scene.walls.on:
             raise SessionError("there are no walls to plot", "give WALL Pos ybot ytop first")
-        self.plot_pages = getattr(self, "plot_pages", 0) + 1
         extra = [w.lower() for w in ("PNG", "SVG") if w in words]
         try:
-            files = trbplot.plot(sim, drawn, saved, self.options.workdir, self.plot_pages, extra)
+            page, files = trbplot.plot(sim, drawn, saved, self.options.workdir, extra)
         except OSError as e:
-            raise SessionError(f"cannot write the plot: {e}", "check that the folder can be "
-                               "written") from None
+            raise OutputError.from_os(e, os.path.join(self.options.workdir,
+                                                      trbplot.PS_FILE)) from None
         if not sim.planar:
             self.warn("note: 3-D assembly: the plot shows the slice through z = Lz/2 (disks are "
                       "the sections of the spheres it cuts)")
-        self.say(f"plot page {self.plot_pages} ({' '.join(drawn)}) written to "
-                 + ", ".join(files))
+        self.say(f"plot page {page} ({' '.join(drawn)}) written to " + ", ".join(files))
 
     def do_help(self, c):
         from .help import help_text
@@ -567,21 +596,30 @@ class Session:
         if every is not None and every < 0:
             raise SessionError("VTK EVERY needs a number of cycles >= 0", "e.g. vtk out/run "
                                "every 500, or every 0 to stop the series")
+        if every == 0:
+            self._stop_series()
+            self.say("VTK series stopped")
+            return
         try:
             if every is None:
                 files = write_vtk(self.sim, path)
                 self.say(f"wrote {', '.join(files)} at cycle {self.sim.scene.cycle}")
                 return
-            if every == 0:
-                self.vtk_series = None
-                self.say("VTK series stopped")
-                return
             folder, name = os.path.split(path)
+            if self.vtk_series is not None and self.vtk_series.pvd_path == \
+                    os.path.join(folder or ".", f"{name}.pvd"):
+                self._stop_series()       # (the same series begins again)
             series = VtkSeries(folder or ".", name)
+        except ImportError as e:
+            raise SessionError(f"cannot write VTK files {c.args['file']}: {e}") from None
+        except OSError as e:
+            raise OutputError.from_os(e, path) from None
+        try:
             series.write(self.sim)
-        except (OSError, ImportError) as e:
-            raise SessionError(f"cannot write VTK files {c.args['file']}: {e}",
-                               "check that the folder can be written") from None
+        except OSError as e:
+            series.close()
+            raise OutputError.from_os(e, series.pvd_path) from None
+        self._stop_series()
         self._start_series(series, every)
         self.say(f"VTK series {series.pvd_path}: written now and every {every} cycles")
 
@@ -591,28 +629,45 @@ class Session:
         self.vtk_sim = self.sim
         self.vtk_last = self.sim.scene.cycle // every
 
+    def _stop_series(self):
+        if self.vtk_series is not None:
+            self.vtk_series.close()
+            self.vtk_series = None
+
+    def _vtk_interval(self, sim):
+        """Cycles between the steps of the VTK series the next Cycle of ``sim`` writes (0:
+        none)."""
+        if self.vtk_series is not None and self.vtk_sim is sim:
+            return self.vtk_every
+        return max(self.options.vtk_every, 0)
+
     def _vtk_chunk(self, sim):
-        """After a chunk of a Cycle: the next step of a VTK series when a multiple of its
-        interval has been passed (so at the chunk boundary, every 50 cycles, at or after it)."""
+        """After a chunk of a Cycle: the next step of a VTK series when the Cycle has reached a
+        multiple of its interval (the chunks end at those multiples)."""
         series = self.vtk_series
+        if series is not None and self.vtk_sim is not sim:   # a new problem: the series ends
+            self._stop_series()
+            series = None
         if series is None and self.options.vtk_every > 0:
             from .vtk_output import VtkSeries
             stem = (self.history_name or "trubal.history.csv").replace(".history.csv", "")
             self.vtk_runs = getattr(self, "vtk_runs", 0) + 1
             name = stem if self.vtk_runs == 1 else f"{stem}-{self.vtk_runs}"
-            series = VtkSeries(self.options.workdir, name)
+            try:
+                series = VtkSeries(self.options.workdir, name)
+            except OSError as e:
+                raise OutputError.from_os(e, os.path.join(self.options.workdir,
+                                                          f"{name}.pvd")) from None
             self._start_series(series, self.options.vtk_every)
             self.vtk_last = (sim.scene.cycle - 1) // self.vtk_every   # from the next multiple
         if series is None:
             return
-        if self.vtk_sim is not sim:       # a new problem (New, Restart): the series ends
-            self.vtk_series = None
-            if self.options.vtk_every > 0:
-                self._vtk_chunk(sim)
-            return
         k = sim.scene.cycle // self.vtk_every
         if k > self.vtk_last:
-            series.write(sim)
+            try:
+                series.write(sim)
+            except OSError as e:
+                raise OutputError.from_os(e, series.pvd_path) from None
             self.vtk_last = k
 
     def do_call(self, c):

@@ -8,13 +8,21 @@ import numpy as np
 from .history import read
 
 
+AXIAL_STRAIN = 1e-6   # a history whose shear strain never exceeds this was not sheared
+
+
 def summarize(path: str) -> dict:
+    """The figures that mean something for this history: the deviator's peak and the strains
+    at it only for a run that was loaded axially (a compaction has no peak deviator)."""
     h = read(path)
     dev = h["deviator"]
-    k = int(np.argmin(dev)) if dev.size else 0   # most compressive deviator
+    if not dev.size:
+        return {"file": path, "rows": 0, "cycles": 0}
+    axial = bool(np.max(np.abs(h["shear_strain"])) > AXIAL_STRAIN)
+    k = int(np.argmin(dev))   # most compressive deviator
     lateral = 0.5 * (h["s11"] + h["s22"])
-    return {
-        "file": path, "rows": int(dev.size), "cycles": int(h["cycle"][-1]) if dev.size else 0,
+    out = {
+        "file": path, "rows": int(dev.size), "cycles": int(h["cycle"][-1]),
         "final_mean_stress": float(h["mean_stress"][-1]),
         "final_porosity": float(h["porosity"][-1]),
         "final_unbalanced_force": float(h["unbalanced_force"][-1]),
@@ -25,6 +33,12 @@ def summarize(path: str) -> dict:
         "final_volumetric_strain": float(h["volumetric_strain"][-1]),
         "lateral_stress_range": (float(lateral.min()), float(lateral.max())),
     }
+    if not axial:
+        for key in ("peak_deviator", "axial_strain_at_peak", "final_deviator",
+                    "final_axial_strain", "lateral_stress_range"):
+            del out[key]
+        out["loading"] = "isotropic: no axial strain, so no deviator figures"
+    return out
 
 
 def main(argv=None):

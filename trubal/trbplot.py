@@ -54,7 +54,11 @@ def elements(sim, items, saved=None):
     dz = s.position[:, 2] - z0
     dz -= L[2] * np.round(dz / L[2])
     cut = np.abs(dz) < s.radius if not sim.planar else np.ones(s.count, bool)
-    section = np.sqrt(np.maximum(s.radius ** 2 - dz ** 2, 0.0)) if not sim.planar else s.radius
+    if sim.planar:
+        section = s.radius
+    else:   # (only where the plane cuts: far from it dz ** 2 may not be representable)
+        section = np.zeros(s.count)
+        section[cut] = np.sqrt(np.maximum(s.radius[cut] ** 2 - dz[cut] ** 2, 0.0))
     rmax = float(s.radius.max()) if s.count else 1.0
     out = {"rect": [], "circle": [], "line": [], "arrow": [], "notes": []}
     if "Bound" in items:
@@ -191,19 +195,64 @@ def _picture(sim, items, shapes, path):
     plt.close(fig)
 
 
-def plot(sim, items, saved, workdir, page, extra=()):
-    """Append one page to TRB.PS (and write TRB-<page>.png/.svg); returns the files written."""
+HEADER = ("%!PS-Adobe-3.0\n%%Creator: trubal Plot\n%%BoundingBox: 0 0 612 792\n"
+          "%%DocumentNeededResources: font Helvetica\n%%Pages: (atend)\n%%EndComments\n")
+TRAILER = "%%Trailer\n%%Pages: {pages}\n%%EOF\n"
+
+
+def _pages_and_end(fh):
+    """(pages in TRB.PS, offset where the next page goes: the start of its trailer)."""
+    size = fh.seek(0, os.SEEK_END)
+    fh.seek(max(0, size - 64))
+    tail = fh.read(min(size, 64))
+    at = tail.rfind(b"%%Trailer\n")
+    if at >= 0:
+        try:
+            pages = int(tail[at:].split(b"\n")[1].split(b":")[1])
+            return pages, size - len(tail) + at
+        except (IndexError, ValueError):
+            pass
+    # no trailer (a file of an older trubal, or a run stopped in the middle of a page): count
+    fh.seek(0)
+    text = fh.read(size)
+    return text.count(b"\n%%Page: "), size
+
+
+def _next_picture(workdir, page):
+    """The number of the next TRB-NNNN picture: the page's, or past every existing picture."""
+    top = 0
+    for name in os.listdir(workdir or "."):
+        stem, dot, ext = name.rpartition(".")
+        if stem.startswith("TRB-") and stem[4:].isdigit() and ext.lower() in ("png", "svg"):
+            top = max(top, int(stem[4:]))
+    return max(page, top + 1)
+
+
+def plot(sim, items, saved, workdir, extra=()):
+    """Append one page to TRB.PS (after the pages already there, its trailer rewritten), and
+    write TRB-<number>.png/.svg (never over an earlier one); returns (page, files written)."""
     shapes = elements(sim, items, saved)
     path = os.path.join(workdir, PS_FILE)
-    new = not os.path.exists(path) or os.path.getsize(path) == 0
-    with open(path, "a") as fh:
-        if new:
-            fh.write("%!PS-Adobe-3.0\n%%Creator: trubal Plot\n%%Pages: (atend)\n"
-                     "%%EndComments\n")
-        fh.write(_ps_page(sim, items, shapes, page))
-    files = [PS_FILE]
-    for kind in extra:
-        name = f"TRB-{page:04d}.{kind}"
-        _picture(sim, items, shapes, os.path.join(workdir, name))
-        files.append(name)
-    return files
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    with os.fdopen(fd, "r+b") as fh:
+        try:
+            import fcntl
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)   # (another run's page is written whole)
+        except (ImportError, OSError):   # pragma: no cover
+            pass
+        pages, end = _pages_and_end(fh)
+        page = pages + 1
+        text = (HEADER if end == 0 else "") + _ps_page(sim, items, shapes, page) \
+            + TRAILER.format(pages=page)
+        if fh.seek(0, os.SEEK_END) > end:   # (the old trailer goes)
+            fh.seek(end)
+            fh.truncate()
+        fh.write(text.encode("latin-1", "replace"))
+        fh.flush()
+        files = [PS_FILE]
+        number = _next_picture(workdir, page) if extra else page
+        for kind in extra:
+            name = f"TRB-{number:04d}.{kind}"
+            _picture(sim, items, shapes, os.path.join(workdir, name))
+            files.append(name)
+    return page, files

@@ -27,9 +27,13 @@
 ParaView shows them as the blocks of one dataset).  It also keeps one collection per part,
 ``name_spheres.pvd``, ``name_contacts.pvd``, ``name_cell.pvd``, which are handier to colour
 separately.  A new VtkSeries starts a fresh collection (an existing ``name.pvd`` is replaced).
+While it is open it holds ``name.pvd.lock`` locked (removed by ``close()``): a second series
+of the same name in the same folder, in this run or another, is refused with
+``trubal.outfile.OutputError``.
 """
 from __future__ import annotations
 
+import errno
 import os
 from xml.sax.saxutils import quoteattr
 
@@ -37,6 +41,7 @@ import numba as nb
 import numpy as np
 
 from .engine.periodic import branch_vector
+from .outfile import LockFile
 
 PARTS = ("spheres", "contacts", "cell")
 
@@ -142,15 +147,18 @@ def write_vtk(sim, path_prefix) -> list[str]:
     path_prefix = os.fspath(path_prefix)
     folder = os.path.dirname(path_prefix)
     if folder:
-        os.makedirs(folder, exist_ok=True)
+        make_folder(folder)
     written = []
     for part, build in zip(PARTS, (_spheres_mesh, _contacts_mesh, _cell_mesh)):
         path = f"{path_prefix}_{part}.vtu"
         mesh = build(meshio, sim)
         # zlib blocks of an empty array cannot be read back (by meshio 5.3): write those plain
         empty = mesh.points.shape[0] == 0 or sum(len(c.data) for c in mesh.cells) == 0
-        meshio.write(path, mesh, file_format="vtu", binary=True,
-                     compression=None if empty else "zlib")
+        try:
+            meshio.write(path, mesh, file_format="vtu", binary=True,
+                         compression=None if empty else "zlib")
+        except OSError as e:
+            raise _named(e, path) from None
         written.append(path)
     return written
 
@@ -166,9 +174,24 @@ def _write_pvd(path, entries):
                      f'name={quoteattr(name)} file={quoteattr(file)}/>')
     lines += ["  </Collection>", "</VTKFile>", ""]
     tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(lines))
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write("\n".join(lines))
+        os.replace(tmp, path)
+    except OSError as e:
+        raise _named(e, path) from None
+
+
+def _named(e: OSError, path):
+    """The error with the file's name (meshio's writes do not give it)."""
+    return e if e.filename else OSError(e.errno, e.strerror, path)
+
+
+def make_folder(folder):
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except FileExistsError:   # a file of that name
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), folder) from None
 
 
 class VtkSeries:
@@ -181,10 +204,19 @@ class VtkSeries:
     def __init__(self, folder, name: str):
         self.folder = os.fspath(folder)
         self.name = name
-        os.makedirs(self.folder, exist_ok=True)
+        make_folder(self.folder)
         self.steps: list[tuple[float, list[str]]] = []   # (time, files relative to folder)
         self.pvd_path = os.path.join(self.folder, f"{name}.pvd")
-        self._flush()
+        self._lock = LockFile(self.pvd_path + ".lock", self.pvd_path)
+        try:
+            self._flush()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self):
+        """The series is complete: let another run write one of this name."""
+        self._lock.release()
 
     @property
     def part_pvd_paths(self) -> list[str]:

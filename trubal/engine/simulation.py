@@ -1132,7 +1132,8 @@ class Simulation:
         and a True stops the run at that step boundary.  ``resume=True`` promises that nothing
         has touched the scene since the last cycle() returned: the checks and preparations of
         that call, and its recovery point, are then used again (so that `c 1` given many times
-        costs about what one long Cycle does per step)."""
+        costs about what one long Cycle does per step).  ``chunk`` may be a tuple of intervals:
+        the chunks then end at the multiples of each."""
         targets = targets or {}
         if n.__class__ is not int:
             if not math.isfinite(n) or int(n) != n:
@@ -1154,7 +1155,8 @@ class Simulation:
         stats = plan.stats
         stats.fill(0.0)
         done = 0
-        chunk = chunk or n or 1
+        chunks = tuple(k for k in (chunk if chunk.__class__ is tuple else (chunk,)) if k) \
+            or (n or 1,)
         first = sc.cycle
         report = CycleReport(0, False, plan.hertz_on)
         if self.notes:
@@ -1164,9 +1166,11 @@ class Simulation:
             while done < n:
                 # chunks end on whole multiples of chunk in the run's own cycle count, so a
                 # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
-                goal = done + chunk - (first + done) % chunk
-                if goal > n:
-                    goal = n
+                goal = n
+                for chunk in chunks:
+                    end = done + chunk - (first + done) % chunk
+                    if end < goal:
+                        goal = end
                 if plan.sorting:
                     if self._sort_due():
                         self.sort_spheres()
