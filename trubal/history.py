@@ -1,25 +1,7 @@
 """The history file: one CSV row at a regular cycle interval and one at every PRint.
 
-Columns (TRUBAL's sign convention: tension positive, so compression is negative):
-  cycle              cycles done since the problem was created (Start)
-  time               simulated time
-  s11 s22 s33        normal stresses of the cell (eq. 4.7 of the thesis: sum of contact force x
-  s12 s23 s31        branch vector over the cell volume); shear stresses
-  mean_stress        (s11 + s22 + s33) / 3
-  deviator           s33 - (s11 + s22) / 2   (axial minus lateral in the triaxial deck)
-  e11 e22 e33        cell strains L/L_ref - 1 against the cell when the deck began (Start or
-                     Restart); negative in compression
-  volumetric_strain  V/V_ref - 1
-  shear_strain       eps_q = 2/3 (e33 - (e11 + e22)/2)
-  porosity           1 - (volume of spheres) / (cell volume), overlaps ignored
-  coordination       contacts per sphere, 2 C / N
-  sliding_fraction   fraction of contacts at the Coulomb limit
-  constraint_ratio   R = r/3 (2 - S) with r the coordination and S the sliding fraction
-  kinetic_energy     of the motion relative to the strain field, translation and rotation
-  unbalanced_force   mean resultant force on the spheres over the mean contact force
-  contacts           number of contacts
-  ed11 ed22 ed33     cell strain rates at that moment (the servo changes them)
-  source             'cycle' for the regular rows, 'print' for a row written by PRint
+The columns (COLUMNS), their units and meanings are listed in docs/history.md; a test holds that
+page to COLUMNS.  TRUBAL's sign convention: tension positive, so compression is negative.
 """
 from __future__ import annotations
 
