@@ -315,3 +315,29 @@ def test_plot_of_a_sphere_far_outside_the_slice_gives_no_numpy_warning(tmp_path)
         shapes = trbplot.elements(s.sim, ["Disks"])
     assert len(shapes["circle"]) == 1
     s.close()
+
+
+def test_an_emergency_save_that_cannot_be_written(tmp_path):
+    import signal
+    import sys
+    import time
+    deck = write_deck(tmp_path, small_deck(compaction=10) + "c 100000000 s0=-2e5\n", "long.dat")
+    (tmp_path / "long.interrupted.sav").mkdir()     # so the snapshot cannot go there
+    hist = tmp_path / "long.history.csv"
+    p = subprocess.Popen([sys.executable, "-m", "trubal.cli", "run", "-q", str(deck)],
+                         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.time()
+        while time.time() - t0 < 120 and p.poll() is None:
+            if hist.exists() and len(hist.read_text().splitlines()) > 3:
+                break
+            time.sleep(0.05)
+        assert p.poll() is None, p.communicate()
+        p.send_signal(signal.SIGINT)
+        _out, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, err
+    assert "the state could not be saved: cannot write " in err
+    assert "long.interrupted.sav: Is a directory" in err and "Traceback" not in err

@@ -109,9 +109,14 @@ def _engine_context(line):
 def _emergency(session, path, name, where, err):
     target = os.path.join(os.path.dirname(os.path.abspath(path)), f"{name}.interrupted.sav")
     if session.sim is not None:
-        session.sim.save(target)
-        print(f"{where}: interrupted at cycle {session.sim.scene.cycle}; the state is saved in "
-              f"{target} (Restart it to continue)", file=err)
+        try:
+            session.sim.save(target)
+        except OSError as e:
+            print(f"{where}: interrupted at cycle {session.sim.scene.cycle}; the state could "
+                  f"not be saved: cannot write {target}: {e.strerror}", file=err)
+        else:
+            print(f"{where}: interrupted at cycle {session.sim.scene.cycle}; the state is "
+                  f"saved in {target} (Restart it to continue)", file=err)
     else:
         print(f"{where}: interrupted before any problem existed", file=err)
     session.flush()

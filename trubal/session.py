@@ -120,10 +120,14 @@ class Session:
         self._stop_series()
 
     def flush(self):
-        if self.history:
-            self.history.flush()
-        if self.log_fh:
-            self.log_fh.flush()
+        """Ask the OS to put the rows and the log on the disk (they were written already);
+        never raises, as it runs on the way out of an error."""
+        for fh in (self.history, self.log_fh):
+            if fh:
+                try:
+                    fh.flush()
+                except OutputError:
+                    pass
 
     # ----- running lines ------------------------------------------------------------------
     def execute(self, line: str):
