@@ -98,6 +98,15 @@ def test_save_to_a_full_disk(tmp_path, tiny_disk):
     assert "Traceback" not in output
 
 
+def test_a_picture_on_a_full_disk(tmp_path, tiny_disk):
+    deck = write_deck(tmp_path, small_deck(compaction=10) + "plot b png\n")
+    code, output = cli("run", "--output-dir", tiny_disk, deck)
+    assert code == 2, output
+    assert f"cannot write {tiny_disk}/TRB-0001.png: No space left on device" in output
+    assert "Traceback" not in output
+    assert (tiny_disk / "TRB.PS").read_text().endswith("%%EOF\n")
+
+
 def test_an_output_folder_that_cannot_be_made(tmp_path):
     (tmp_path / "file").write_text("")
     deck = write_deck(tmp_path)
@@ -341,3 +350,18 @@ def test_an_emergency_save_that_cannot_be_written(tmp_path):
     assert p.returncode == 130, err
     assert "the state could not be saved: cannot write " in err
     assert "long.interrupted.sav: Is a directory" in err and "Traceback" not in err
+
+
+def test_a_log_on_a_full_disk_is_closed_and_the_session_goes_on(tmp_path):
+    no_space(tmp_path / "TRUBAL.OUT")
+    s = session(tmp_path)
+    s.execute("start 60 60 60 27 40 0")
+    with pytest.raises(SessionError) as e:
+        s.execute("log on")
+    assert e.value.message == f"cannot write {tmp_path}/TRUBAL.OUT: No space left on device"
+    assert "the log is closed now" in e.value.suggestion
+    s.execute("rad 4 1")          # the next lines work: nothing is left half done
+    s.execute("creat 30 30 30 1 1")
+    s.execute("pr s")
+    s.close()
+    assert len(history_rows(tmp_path / "d.history.csv")) == 1

@@ -253,6 +253,10 @@ def plot(sim, items, saved, workdir, extra=()):
         number = _next_picture(workdir, page) if extra else page
         for kind in extra:
             name = f"TRB-{number:04d}.{kind}"
-            _picture(sim, items, shapes, os.path.join(workdir, name))
+            picture = os.path.join(workdir, name)
+            try:
+                _picture(sim, items, shapes, picture)
+            except OSError as e:   # (the error need not name the file)
+                raise OSError(e.errno, e.strerror or str(e), picture) from None
             files.append(name)
     return page, files
