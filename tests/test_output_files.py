@@ -356,10 +356,12 @@ def test_a_log_on_a_full_disk_is_closed_and_the_session_goes_on(tmp_path):
     no_space(tmp_path / "TRUBAL.OUT")
     s = session(tmp_path)
     s.execute("start 60 60 60 27 40 0")
+    s.execute("log on")
     with pytest.raises(SessionError) as e:
-        s.execute("log on")
+        s.execute("rad 4 1")      # its echo to the log fails: the line is not carried out
     assert e.value.message == f"cannot write {tmp_path}/TRUBAL.OUT: No space left on device"
     assert "the log is closed now" in e.value.suggestion
+    assert s.log_fh is None
     s.execute("rad 4 1")          # the next lines work: nothing is left half done
     s.execute("creat 30 30 30 1 1")
     s.execute("pr s")
