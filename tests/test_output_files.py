@@ -271,6 +271,7 @@ def test_trb_ps_structure_and_a_second_run_in_the_same_folder(tmp_path):
     assert lines[0] == "%!PS-Adobe-3.0" and ps.count("%!PS") == 1
     header = lines[:lines.index("%%EndComments")]
     assert "%%Pages: (atend)" in header and "%%BoundingBox: 0 0 612 792" in header
+    assert lines[lines.index("%%EndComments") + 2] == "%%EndProlog"
     pages = [line for line in lines if line.startswith("%%Page: ")]
     assert pages == [f"%%Page: {k} {k}" for k in range(1, 7)]
     assert ps.count("showpage") == 6
@@ -367,3 +368,17 @@ def test_a_log_on_a_full_disk_is_closed_and_the_session_goes_on(tmp_path):
     s.execute("pr s")
     s.close()
     assert len(history_rows(tmp_path / "d.history.csv")) == 1
+
+
+def test_a_second_process_is_refused(tmp_path):
+    import sys
+    deck = write_deck(tmp_path)
+    first = session(tmp_path)
+    first.execute("start 60 60 60 27 40 0")        # this process writes d.history.csv
+    done = subprocess.run([sys.executable, "-m", "trubal.cli", "run", str(deck)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    first.close()
+    assert done.returncode == 2, done.stderr
+    assert "error: cannot write d.history.csv: another trubal run is writing it" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert (tmp_path / "d.history.csv").read_text().startswith("cycle,time,")

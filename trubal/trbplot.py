@@ -196,7 +196,8 @@ def _picture(sim, items, shapes, path):
 
 
 HEADER = ("%!PS-Adobe-3.0\n%%Creator: trubal Plot\n%%BoundingBox: 0 0 612 792\n"
-          "%%DocumentNeededResources: font Helvetica\n%%Pages: (atend)\n%%EndComments\n")
+          "%%DocumentNeededResources: font Helvetica\n%%Pages: (atend)\n%%EndComments\n"
+          "%%BeginProlog\n%%EndProlog\n")
 TRAILER = "%%Trailer\n%%Pages: {pages}\n%%EOF\n"
 
 
