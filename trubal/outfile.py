@@ -136,8 +136,8 @@ class LockFile:
         while True:
             try:
                 fd = os.open(self.path, os.O_WRONLY | os.O_CREAT, 0o666)
-            except OSError as e:
-                raise OutputError.from_os(e, stands_for) from None
+            except OSError as e:   # (named by the file it stands for: that is the user's)
+                raise OutputError(stands_for, e.strerror) from None
             try:
                 lock(fd, stands_for)
                 # another run may have removed the file between our open and our lock
