@@ -1164,8 +1164,9 @@ class Simulation:
         watch = plan.watch       # (a Cycle that continues the last one goes on watching)
         try:
             while done < n:
-                # chunks end on whole multiples of chunk in the run's own cycle count, so a
-                # history every 50 cycles stays on cycles 50, 100, ... after an odd-sized Cycle
+                # chunks end on whole multiples of each interval in the run's own cycle
+                # count, so a history every 50 cycles stays on cycles 50, 100, ... after an
+                # odd-sized Cycle
                 goal = n
                 for chunk in chunks:
                     end = done + chunk - (first + done) % chunk
