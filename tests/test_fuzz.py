@@ -338,14 +338,6 @@ WALL_BASE = {"Pos": ["10", "30"], "Gain": ["1e-9"], "Nstress": ["-1e5"], "Vel": 
              "Xvel": ["0", "0"]}
 SKIP = {"Start", "Restart", "SAve", "New", "Stop", "HELP", "CALL", "Plot", "PRint"}
 
-# cases that crash in parts of trubal another branch is fixing; the lead removes these marks
-# after merging it
-_BOXES = "issue 19 item 2, being fixed on branch i19-store"
-ELSEWHERE = {f"start {' '.join(v)}": _BOXES for v in (["1e300", "40", "40"], ["40", "1e300", "40"],
-                                                       ["40", "40", "1e300"])}
-ELSEWHERE = {k + " 27 12 0": v for k, v in ELSEWHERE.items()}
-
-
 def _forms(spec):
     """(command word, spec, lead words) for a command and its alternative form."""
     yield spec.name.lower(), spec, []
@@ -441,11 +433,6 @@ def _run_case(s, before, line):
     return False
 
 
-def _mark(case_id):
-    reason = ELSEWHERE.get(case_id)
-    return [pytest.mark.xfail(strict=False, reason=reason)] if reason else []
-
-
 START_CASES = [c for c in NUMERIC if c[2].startswith("start ")]
 LIVE_CASES = [c for c in NUMERIC if not c[2].startswith("start ")]
 
@@ -485,8 +472,6 @@ def test_extreme_values_in_every_position_of_start(workdir):
     accepted, the rest of the set-up runs or is refused with a message."""
     failed = []
     for case_id, before, line in START_CASES:
-        if case_id in ELSEWHERE:
-            continue
         _count("extreme-start")
         try:
             _start_case(workdir, before, line)
@@ -500,8 +485,6 @@ def test_extreme_values_in_every_numeric_position(workdir):
     s = _live(workdir)
     try:
         for case_id, before, line in LIVE_CASES:
-            if case_id in ELSEWHERE:
-                continue
             _count("extreme")
             try:
                 refused = _run_case(s, before, line)
@@ -515,21 +498,6 @@ def test_extreme_values_in_every_numeric_position(workdir):
     finally:
         s.close()
     assert not failed, "\n".join(failed)
-
-
-@pytest.mark.parametrize("case_id,before,line",
-                         [pytest.param(*c, marks=_mark(c[0]), id=c[0]) for c in NUMERIC
-                          if c[0] in ELSEWHERE])
-def test_extreme_values_fixed_elsewhere(workdir, case_id, before, line):
-    if line.startswith("start "):
-        _start_case(workdir, before, line)
-        return
-    s = _live(workdir)
-    try:
-        refused = _run_case(s, before, line)
-        _still_usable(s, refused and not before)
-    finally:
-        s.close()
 
 
 def _sample_line(spec):
