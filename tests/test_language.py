@@ -214,6 +214,20 @@ def test_a_huge_word_is_shortened_in_the_message():
         assert "... (10000000 characters)" in text
 
 
+def test_an_engine_refusal_repeats_a_long_line_shortened(tmp_path):
+    """The engine's refusals repeat the deck line ("in: ..."): a huge comment is cut short."""
+    import io
+
+    from trubal.batch import run_deck
+    deck = tmp_path / "long.dat"
+    deck.write_text("start 60 60 60 27 40 0\nc 10 ; " + "x" * 1_000_000 + "\n")
+    err = io.StringIO()
+    assert run_deck(str(deck), out=io.StringIO(), err=err) == 2
+    text = err.getvalue()
+    assert "there are no spheres" in text and "in: c 10 ; xxx" in text
+    assert len(text) < 1000 and "characters)" in text
+
+
 def test_whole_numbers_are_read_exactly_and_limited_to_64_bits():
     """Issue 10: an enormous cycle count was silently changed (rounded through a float)."""
     assert parse_line("c 9007199254740993").args["n"] == 9007199254740993

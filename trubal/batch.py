@@ -14,7 +14,7 @@ import sys
 from .engine.simulation import EngineError, InstabilityError
 from .language.commands import UnknownCommand
 from .language.parameters import substitute
-from .language.syntax import InputError
+from .language.syntax import InputError, shown
 from .session import Options, Session, SessionError, StopSession
 
 EXIT_OK = 0
@@ -100,7 +100,7 @@ def _engine_context(line):
         cmd = parse_line(line)
     except InputError:
         cmd = None
-    text = f"\n  in: {line.strip()}"
+    text = f"\n  in: {shown(line.strip(), 120)}"
     if cmd is not None:
         text += f"\n  suggestion: see 'help {cmd.name}' for the values it accepts"
     return text

@@ -30,11 +30,12 @@ class Token:
 SHOWN_MAX = 40      # characters of a user's word that a message repeats
 
 
-def shown(text: str) -> str:
-    """A user's word as a message repeats it: a long one cut short, its length said."""
-    if len(text) <= SHOWN_MAX:
+def shown(text: str, limit: int = SHOWN_MAX) -> str:
+    """A user's word (or line) as a message repeats it: a long one cut short, its length
+    said."""
+    if len(text) <= limit:
         return text
-    return f"{text[:SHOWN_MAX]}... ({len(text)} characters)"
+    return f"{text[:limit]}... ({len(text)} characters)"
 
 
 class InputError(Exception):
