@@ -1181,6 +1181,10 @@ class Simulation:
             # kept while the targets stay the same (the step loop only reads them)
             packed = self._targets_packed = (key, pack_targets(targets))
         dt = sc.time_step_fraction * critical
+        if not dt > 0.0:
+            raise EngineError(f"the time step underflows to {dt:g} (fraction "
+                              f"{sc.time_step_fraction:g} of the critical {critical:.4g}): the "
+                              f"spheres would never move; give a larger FRAction")
         # a strain rate that changes the cell by more than 5% in one step is no loading
         worst = summary[9] * dt
         if not math.isfinite(worst) or worst > 0.05:
