@@ -131,7 +131,7 @@ def test_checks_see_arrays_changed_in_place():
     sim.scene.materials.normal_stiffness[1, 1] *= 4.0
     assert sim.time_step() < dt
     sim.scene.spheres.mass[1] = 0.0
-    with pytest.raises(Exception, match="no density"):
+    with pytest.raises(Exception, match="zero mass although their density is set"):
         sim.cycle(1)
 
 

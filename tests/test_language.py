@@ -249,7 +249,7 @@ def test_a_huge_file_name_is_shortened_in_session_messages(tmp_path):
         try:
             s.execute(line)
         except SessionError as e:
-            assert len(e.format("deck.dat:1")) < 400, line[:10]
+            assert len(e.format("deck.dat:1")) < 700, line[:10]
             assert "(100000 characters)" in e.message
 
 

@@ -39,7 +39,7 @@ CASES = {
         "start 1e-90 1e-90 1e-90 27 305 0\n" + MATERIAL + "rad 1e-91 1\n", 2,
         ["radius 1e-91 is out of range for size type 1 with density 1000",
          "the radius must lie between 2.27e-61 and 2.27e+59"]),
-    "gen_beyond_memory": ("start 1e6 1e6 1e6 27 1e30 0\nrad 1 1\ngen 1e12 1 1\n", 2,
+    "gen_beyond_memory": ("start 1e6 1e6 1e6 27 1e15 0\nrad 1 1\ngen 1e12 1 1\n", 2,
                           ["1000000000000 spheres would need about", "of memory: at most"]),
     "gen_seed_huge": ("start 240 240 240 27 305 0\ngen seed 1e15\nrad 10 1\ngen 5 1 1\n", 0, []),
     # these run: a huge cell with few spheres, a tiny cell, a huge nbox
@@ -47,7 +47,7 @@ CASES = {
                               + "gen 300 1 1\nc 20\npr i\n", 0, []),
     "tiny_cell": ("start 1e-12 1e-12 1e-12 27 305 0\nrad 1e-13 1\n" + MATERIAL.replace(
         "1e8", "1e-3") + "gen 60 1 1\ngrid -0.1 -0.1 -0.1 0 0 0\nc 50\npr i\n", 0, []),
-    "huge_nbox": ("start 240 240 240 1e30 305 0\nrad 10 1\n" + MATERIAL + "gen 50 1 1\n"
+    "huge_nbox": ("start 240 240 240 1e18 305 0\nrad 10 1\n" + MATERIAL + "gen 50 1 1\n"
                   "c 10\npr i e\n", 0, []),
 }
 

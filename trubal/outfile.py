@@ -12,7 +12,7 @@ import os
 import stat
 import time
 
-from .language.syntax import shown
+from .language.syntax import shown_path
 
 try:
     import fcntl
@@ -31,7 +31,7 @@ class OutputError(Exception):
     def __init__(self, path, reason, suggestion=ROOM):
         self.path = os.path.normpath(os.fspath(path))
         self.reason = reason
-        self.message = f"cannot write {shown(self.path)}: {reason}"
+        self.message = f"cannot write {shown_path(self.path)}: {reason}"
         self.suggestion = suggestion
         super().__init__(self.message)
 

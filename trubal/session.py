@@ -16,7 +16,7 @@ from .engine.simulation import EngineError, InstabilityError, OutOfRange, Simula
 from .engine.snapshot import SnapshotError
 from .history import History
 from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
-from .language.syntax import Command, InputError, Token, parse_int, shown
+from .language.syntax import Command, InputError, Token, parse_int, shown, shown_path
 from .outfile import OutputError, OutputFile
 
 LOG_FILE = "TRUBAL.OUT"
@@ -220,10 +220,10 @@ class Session:
         try:
             self.sim.save(path)
         except OSError as e:
-            raise SessionError(f"cannot save to {shown(c.args['file'])}: {e.strerror}",
+            raise SessionError(f"cannot save to {shown_path(c.args['file'])}: {e.strerror}",
                                "check that the folder exists and has room") from None
         except ValueError as e:   # e.g. a NUL character in the name
-            raise SessionError(f"cannot save to '{shown(c.args['file'])}': {e}",
+            raise SessionError(f"cannot save to '{shown_path(c.args['file'])}': {e}",
                                "use a plain file name") from None
         self.unsaved = False
         self.say(f"saved to {c.args['file']} at cycle {self.sim.scene.cycle}")
@@ -668,7 +668,7 @@ class Session:
                 self._stop_series()       # (the same series begins again)
             series = VtkSeries(folder or ".", name)
         except ImportError as e:
-            raise SessionError(f"cannot write VTK files {shown(c.args['file'])}: {e}") from None
+            raise SessionError(f"cannot write VTK files {shown_path(c.args['file'])}: {e}") from None
         except OSError as e:
             raise OutputError.from_os(e, path) from None
         try:
@@ -738,7 +738,7 @@ class Session:
             with open(path, encoding="utf-8", errors="replace") as fh:
                 lines = fh.read().splitlines()
         except OSError as e:
-            raise SessionError(f"cannot read {shown(name)}: {e.strerror}", "check the file name"
+            raise SessionError(f"cannot read {shown_path(name)}: {e.strerror}", "check the file name"
                                ) from None
         self.call_depth = depth + 1
         try:

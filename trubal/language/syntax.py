@@ -28,6 +28,7 @@ class Token:
 
 
 SHOWN_MAX = 40      # characters of a user's word that a message repeats
+SHOWN_PATH_MAX = 300  # of a file name (a real path is rarely longer)
 
 
 def shown(text: str, limit: int = SHOWN_MAX) -> str:
@@ -36,6 +37,11 @@ def shown(text: str, limit: int = SHOWN_MAX) -> str:
     if len(text) <= limit:
         return text
     return f"{text[:limit]}... ({len(text)} characters)"
+
+
+def shown_path(path: str) -> str:
+    """A file name as a message repeats it: whole unless absurdly long."""
+    return shown(path, SHOWN_PATH_MAX)
 
 
 class InputError(Exception):
