@@ -59,3 +59,29 @@ def small_deck(compaction=900, damping=True, log=False, servo=True):
     if servo:
         lines += ["grid 0 0 0 0 0 0", "gain 2e-8 1e-2"]
     return "\n".join(lines) + "\n"
+
+
+def run_in_children(child_code, folder, names, crashed):
+    """Run ``child_code`` (a script taking FOLDER NAME...) in child processes until every name
+    has a row.  The child prints {"started": name} before each case and a JSON row (with
+    "name") after it; a child that dies is noted with ``crashed(name, status, stderr)``, and a
+    new child takes the rest, so one crash shows as that case's failure, not a dead run."""
+    import json
+    import subprocess
+    import sys
+    rows, todo = {}, list(names)
+    while todo:
+        p = subprocess.run([sys.executable, "-c", child_code, str(folder), *todo],
+                           capture_output=True, text=True, timeout=600)
+        last = None
+        for line in p.stdout.splitlines():
+            row = json.loads(line)
+            if "started" in row:
+                last = row["started"]
+            else:
+                rows[row["name"]] = row
+        if last is None or last in rows:
+            break
+        rows[last] = crashed(last, p.returncode, p.stderr)
+        todo = todo[todo.index(last) + 1:]
+    return rows

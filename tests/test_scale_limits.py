@@ -3,9 +3,6 @@ items 2 and 10): each case either runs or stops with a message naming the value 
 and what would be accepted; never a traceback or a crash.
 
 The decks run in one child process (a crash there is a failed test, not a dead test run)."""
-import json
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -13,6 +10,8 @@ import pytest
 
 from trubal.engine.neighbors import box_layout
 from trubal.engine.simulation import OutOfRange, Simulation
+
+from helpers import run_in_children
 
 MATERIAL = "dens 1000 1\nno 1e8 1 1\nsh 1e8 1 1\n"
 
@@ -73,23 +72,8 @@ def outcomes(tmp_path_factory):
     folder = tmp_path_factory.mktemp("scale")
     for name, (deck, _, _) in CASES.items():
         (folder / f"{name}.dat").write_text(deck)
-    results, todo = {}, list(CASES)
-    while todo:      # a child that crashes is noted, and the next one takes the rest
-        p = subprocess.run([sys.executable, "-c", CHILD, str(folder), *todo],
-                           capture_output=True, text=True, timeout=600)
-        last = None
-        for line in p.stdout.splitlines():
-            row = json.loads(line)
-            if "started" in row:
-                last = row["started"]
-            else:
-                results[row["name"]] = row
-        if last is None or last in results:
-            break
-        results[last] = {"crashed": f"the child died (status {p.returncode}) in {last}:\n"
-                                    f"{p.stderr[-3000:]}"}
-        todo = todo[todo.index(last) + 1:]
-    return results
+    return run_in_children(CHILD, folder, CASES, lambda name, status, stderr: {
+        "crashed": f"the child died (status {status}) in {name}:\n{stderr[-3000:]}"})
 
 
 @pytest.mark.parametrize("name", list(CASES))

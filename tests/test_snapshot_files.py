@@ -19,7 +19,7 @@ from trubal.engine.simulation import Simulation
 from trubal.engine.snapshot import SnapshotError
 from trubal.session import Options, Session, SessionError
 
-from helpers import random_assembly
+from helpers import random_assembly, run_in_children
 
 TRIED = []
 
@@ -457,23 +457,8 @@ def impossible(tmp_path_factory, good):
             arrays = {k: z[k] for k in z.files}
         change(arrays)
         snapshot.write_arrays(str(folder / f"{name}.sav"), arrays)
-    rows, todo = {}, list(IMPOSSIBLE)
-    while todo:      # a child that crashes is noted, and the next one takes the rest
-        p = subprocess.run([sys.executable, "-c", CHILD, str(folder), *todo],
-                           capture_output=True, text=True, timeout=600)
-        last = None
-        for line in p.stdout.splitlines():
-            row = json.loads(line)
-            if "started" in row:
-                last = row["started"]
-            else:
-                rows[row["name"]] = row
-        if last is None or last in rows:
-            break
-        rows[last] = {"name": last, "outcome": f"crashed (status {p.returncode}): "
-                                               f"{p.stderr[-2000:]}"}
-        todo = todo[todo.index(last) + 1:]
-    return rows
+    return run_in_children(CHILD, folder, IMPOSSIBLE, lambda name, status, stderr: {
+        "name": name, "outcome": f"crashed (status {status}): {stderr[-2000:]}"})
 
 
 def test_the_writer_makes_files_that_pass_their_checksum(tmp_path, good):
