@@ -458,7 +458,6 @@ def test_log_before_restart_is_accepted_as_the_pages_say(tmp_path):
                     f"{page}: {sentence!r}"
 
 
-@pytest.mark.slow
 def test_the_wall_example_does_not_chatter_on_the_thesis_sample(tmp_path):
     """Issue 19 item 15: the WALL page's values made the walls chatter on the thesis sample.
     Runs the compaction deck, then the page's example; over its last 500 steps the top wall's
