@@ -162,8 +162,17 @@ def test_lubricated_save_restart_continues_bit_identically(tmp_path, lub):
     for x, y in zip(a, b):
         assert np.array_equal(x, y)
     assert two.scene.lubrication.viscosity == 2e4
-    assert one.scene.lubrication.implicit_pairs + one.scene.lubrication.cap_hits >= 0
+    # the run counters survive save + restart: the restarted run ends with the uninterrupted
+    # run's counts, of which the first half alone holds fewer; a film this stiff on a
+    # compacted sample must take the implicit squeeze update, and PRint INfo shows the count
+    lo, lt = one.scene.lubrication, two.scene.lubrication
+    half, _ = state(tmp_path / "half.sav")
+    lh = half.scene.lubrication
+    assert (lt.implicit_pairs, lt.cap_hits, lt.out_of_table) == (
+        lo.implicit_pairs, lo.cap_hits, lo.out_of_table)
+    assert 0 < lh.implicit_pairs < lo.implicit_pairs
     assert "lubrication viscosity 2" in out and "iteration-cap hits" in out
+    assert f"implicit squeeze updates {lo.implicit_pairs}" in out
     # the film changed the run
     run(tmp_path, "dry.dat", SETUP + "c 200 s0=-2e5\nsave dry.sav\n")
     _, d = state(tmp_path / "dry.sav")
