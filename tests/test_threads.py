@@ -49,13 +49,44 @@ def state(sim):
             c.normal_force, sim.scene.stress]
 
 
-def test_threaded_pass_is_used_and_independent_of_threads(scene):
+def two_thread_state(tmp_path):
+    """state() of run(scene, 2) in a process of its own with a pool of two threads (numba's
+    pool size is fixed at start), for a machine whose pool has only one."""
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "two.py"
+    out = tmp_path / "two.npz"
+    script.write_text(
+        "import sys, numba, numpy as np\n"
+        "import test_threads as t\n"
+        "assert numba.get_num_threads() == 2\n"
+        "two = t.run(t.jiggled_fcc(), 2)\n"
+        "assert two._threaded[0].shape[0] == 3, 'not two blocks'\n"
+        "np.savez(sys.argv[1], *t.state(two))\n")
+    env = dict(os.environ, NUMBA_NUM_THREADS="2",
+               PYTHONPATH=os.pathsep.join([os.path.dirname(__file__),
+                                           os.path.dirname(os.path.dirname(__file__))]))
+    done = subprocess.run([sys.executable, str(script), str(out)], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with np.load(out) as z:
+        return [z[f"arr_{k}"] for k in range(len(z.files))]
+
+
+def test_threaded_pass_is_used_and_independent_of_threads(scene, tmp_path):
     """One thread runs the serial contact pass over the threaded scene's buffers, two run the
-    block pass: the same bits, step after step."""
+    block pass (in a process of their own where this one has a single thread): the same
+    bits, step after step."""
     one = run(scene, 1)
-    two = run(scene, 2)
-    assert one._threaded is not None
-    for a, b in zip(state(one), state(two)):
+    assert one._threaded is not None and one._threaded[0].shape[0] == 2     # one block
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        two = run(scene, 2)
+        assert two._threaded[0].shape[0] == 3                               # two blocks
+        got = state(two)
+    else:
+        got = two_thread_state(tmp_path)
+    for a, b in zip(state(one), got):
         assert np.array_equal(a, b)
 
 
