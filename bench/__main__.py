@@ -9,6 +9,8 @@ perf        bench/performance.py: throughput against N (with tiled large scenes 
             exponent), the cost of each effect alone, per-Cycle overhead, start-up time.
 lubricated  bench/lubricated.py: triaxial-long.dat dry and with viscosity 1 by each method
             (`python -m bench lubricated --help` for its options).
+mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
+            fast oracle tests (`python -m bench mutants --help`; not in CI).
 Results are printed and saved as CSV in bench/results/.
 """
 from __future__ import annotations
@@ -132,6 +134,10 @@ def main():
     if sys.argv[1:2] == ["lubricated"]:
         from .lubricated import main as lubricated
         lubricated(sys.argv[2:])
+        return
+    if sys.argv[1:2] == ["mutants"]:
+        from .mutants import main as mutants
+        mutants(sys.argv[2:])
         return
     ap = argparse.ArgumentParser(prog="python -m bench")
     ap.add_argument("what", nargs="?", default="all",
