@@ -29,6 +29,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -397,13 +398,19 @@ def main(argv=None):
             print(f"set-up {time.perf_counter() - t0:.1f} s")
             queue = list(todo)
 
+            lock = threading.Lock()
+
             def worker(job):
-                while queue:
-                    m = queue.pop(0)
+                while True:
+                    with lock:
+                        if not queue:
+                            return
+                        m = queue.pop(0)
                     limit = a.timeout_factor * job.baseline[tuple(ORACLES[m["module"]])]
                     status, secs = job.run(m, limit)
                     m.update(status=status, seconds=round(secs, 1))
-                    _record(m)
+                    with lock:
+                        _record(m)
                     print(f"{status:8s} {secs:6.1f} s  {m['module']:14s} {m['file']}:{m['line']} "
                           f"{m['kind']} {m['before']!r} -> {m['after']!r}", flush=True)
 
