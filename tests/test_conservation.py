@@ -1,0 +1,85 @@
+"""Conservation laws of a free, undamped pair: an oblique, spinning, frictional collision.
+
+Contact forces are equal and opposite, so the total momentum is conserved to rounding. The
+contact moments balance the couple of the pair's forces, so the total angular momentum (the
+spheres' orbits about the centre of mass plus their spins) is conserved too, up to the
+overlap: TRUBAL applies the shear force at the lever arm R (eq. C.4), while the centres are
+R1 + R2 - overlap apart, which leaves a residual of order overlap / R of the angular impulse
+the spheres exchange. The same collision with the pair given in either order must give the
+same spins, exchanged."""
+import numpy as np
+import pytest
+
+from trubal.engine.simulation import Simulation
+from helpers import material
+
+A = ((50.0, 48.5, 50.0), (0.05, 0.4, 0.3), (0.7, -0.2, 0.5))
+B = ((50.3, 50.5, 50.6), (-0.1, -0.4, -0.2), (-0.3, 0.4, 0.1))
+
+
+def collide(first, second, kn=1e8):
+    sim = Simulation([100.0] * 3, 2, 0)
+    material(sim, kn, kn, 0.5, 1.0, 1000.0)
+    sim.set_time_step_fraction(0.02)
+    s = sim.scene.spheres
+    for k, (position, velocity, spin) in enumerate((first, second)):
+        sim.create(*position, 1, 1)
+        s.velocity[k] = velocity
+        s.angular_velocity[k] = spin
+    before = totals(s)
+    spins = s.angular_velocity.copy()
+    touched, sliding = False, 0
+    for _ in range(200000):
+        sim.cycle(1)
+        if sim.scene.contacts.normal_force.max(initial=0.0) > 0.0:
+            touched = True
+        elif touched:
+            break
+    assert touched, "the spheres never met"
+    impulse = np.abs(s.inertia[:, None] * (s.angular_velocity - spins)).sum()
+    return before, totals(s), impulse, s.angular_velocity.copy()
+
+
+def totals(s):
+    m = s.mass[:, None]
+    momentum = (m * s.velocity).sum(0)
+    centre = (m * s.position).sum(0) / m.sum()
+    orbit = (m * np.cross(s.position - centre, s.velocity)).sum(0)
+    return momentum, orbit + (s.inertia[:, None] * s.angular_velocity).sum(0)
+
+
+def test_momentum_and_angular_momentum_of_an_oblique_spinning_collision():
+    (p0, l0), (p1, l1), impulse, _ = collide(A, B)
+    scale = np.abs(p0).max() + 1.0
+    np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-12 * scale * 1e4)
+    assert impulse > 100.0, "the collision must exchange spin for the check to mean anything"
+    # the residual is of the order overlap / R (about 4e-3 here) of the exchanged impulse
+    assert np.abs(l1 - l0).max() < 0.02 * impulse, (l1 - l0, impulse)
+
+
+def test_stiffer_contact_leaves_a_smaller_angular_momentum_residual():
+    """The residual comes from the overlap alone: ten times the stiffness, about a third of
+    the overlap (it goes as 1 / sqrt(kn)) and of the residual."""
+    soft = collide(A, B, kn=1e7)
+    stiff = collide(A, B, kn=1e9)
+    residual = [np.abs(r[1][1] - r[0][1]).max() / r[2] for r in (soft, stiff)]
+    assert residual[1] < 0.5 * residual[0], residual
+
+
+@pytest.mark.parametrize("kn", [1e6, 1e8])
+def test_the_pair_in_either_order_gives_the_same_spins(kn):
+    one = collide(A, B, kn)[3]
+    two = collide(B, A, kn)[3]
+    np.testing.assert_allclose(one, two[::-1], rtol=1e-12, atol=1e-14)
+
+
+def test_a_free_spinning_sphere_turns_by_spin_times_time():
+    sim = Simulation([100.0] * 3, 1, 0)
+    material(sim, 1e8, 1e8, 0.5, 1.0, 1000.0)
+    sim.create(50.0, 50.0, 50.0, 1, 1)
+    s = sim.scene.spheres
+    s.angular_velocity[0] = (0.3, -1.2, 2.5)
+    sim.cycle(400)
+    elapsed = 400 * sim.time_step()
+    np.testing.assert_allclose(s.rotation[0], np.array([0.3, -1.2, 2.5]) * elapsed, rtol=1e-12)
+    np.testing.assert_allclose(s.position[0], (50.0, 50.0, 50.0), rtol=0, atol=1e-12)
