@@ -54,7 +54,8 @@ MODULES = {
 # the fast tests that compare against an independent answer (closed forms, conservation,
 # invariance), not bit-for-bit snapshots
 ENGINE_ORACLES = ["tests/test_contact_physics.py", "tests/test_collision.py",
-                  "tests/test_invariants.py", "tests/test_servo.py"]
+                  "tests/test_conservation.py", "tests/test_invariants.py",
+                  "tests/test_servo.py"]
 FLUID_ORACLES = ["tests/lubrication/test_closed_form.py", "tests/lubrication/test_reynolds.py",
                  "tests/lubrication/test_database.py"]
 ORACLES = {m: (FLUID_ORACLES if m in ("reynolds", "closed_form", "database") else ENGINE_ORACLES)
@@ -320,25 +321,27 @@ class Job:
         return status, secs
 
 
-def _done():
-    if not CSV.exists():
+def _done(path=None):
+    path = Path(path or CSV)
+    if not path.exists():
         return {}
-    with open(CSV) as fh:
+    with open(path) as fh:
         return {r["id"]: r for r in csv.DictReader(fh)}
 
 
-def _record(row):
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    new = not CSV.exists()
-    with open(CSV, "a", newline="") as fh:
+def _record(row, path=None):
+    path = Path(path or CSV)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    new = not path.exists()
+    with open(path, "a", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=FIELDS)
         if new:
             w.writeheader()
         w.writerow({k: row[k] for k in FIELDS})
 
 
-def summary(ids=None):
-    rows = list(_done().values())
+def summary(ids=None, path=None):
+    rows = list(_done(path).values())
     if ids is not None:
         rows = [r for r in rows if r["id"] in ids]
     print(f"{'module':14s} {'mutants':>7s} {'killed':>6s} {'survived':>8s} {'timeout':>7s} "
@@ -373,19 +376,28 @@ def main(argv=None):
     ap.add_argument("--timeout-factor", type=float, default=3.0,
                     help="a mutant's time limit, as a multiple of the pristine (cold) run's")
     ap.add_argument("--list", action="store_true", help="print the sample and stop")
+    ap.add_argument("--csv", default=str(CSV), help="the results file (resumed if it exists)")
+    ap.add_argument("--survivors-of", metavar="CSV",
+                    help="run only the sampled mutants that survived in this earlier results "
+                         "file (to score tests added since, into --csv)")
     a = ap.parse_args(argv)
     modules = [m.strip() for m in a.modules.split(",") if m.strip()]
     for m in modules:
         if m not in MODULES:
             ap.error(f"unknown module {m!r} (one of {', '.join(MODULES)})")
     picked, totals = sample(modules, a.count, a.seed)
+    if a.survivors_of:
+        earlier = _done(a.survivors_of)
+        picked = [s for s in picked if earlier.get(s["id"], {}).get("status") == "survived"]
+        if Path(a.csv).resolve() == Path(a.survivors_of).resolve():
+            ap.error("--csv must name another file than --survivors-of")
     print("sites per module: " + ", ".join(f"{m} {n}" for m, n in totals.items()))
     if a.list:
         for s in picked:
             print(f"{s['module']:14s} {s['file']}:{s['line']} {s['kind']} "
                   f"{s['before']!r} -> {s['after']!r}")
         return
-    done = _done()
+    done = _done(a.csv)
     todo = [s for s in picked if s["id"] not in done]
     print(f"{len(picked)} mutants (seed {a.seed}): {len(picked) - len(todo)} already recorded, "
           f"{len(todo)} to run with {a.jobs} job(s)")
@@ -410,10 +422,10 @@ def main(argv=None):
                     status, secs = job.run(m, limit)
                     m.update(status=status, seconds=round(secs, 1))
                     with lock:
-                        _record(m)
+                        _record(m, a.csv)
                     print(f"{status:8s} {secs:6.1f} s  {m['module']:14s} {m['file']}:{m['line']} "
                           f"{m['kind']} {m['before']!r} -> {m['after']!r}", flush=True)
 
             with ThreadPoolExecutor(a.jobs) as pool:
                 list(pool.map(worker, jobs))
-    summary({s["id"] for s in picked})
+    summary({s["id"] for s in picked}, a.csv)
