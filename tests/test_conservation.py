@@ -83,3 +83,32 @@ def test_a_free_spinning_sphere_turns_by_spin_times_time():
     elapsed = 400 * sim.time_step()
     np.testing.assert_allclose(s.rotation[0], np.array([0.3, -1.2, 2.5]) * elapsed, rtol=1e-12)
     np.testing.assert_allclose(s.position[0], (50.0, 50.0, 50.0), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("direction", [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 2, 3), (-2, 1, 0.5)])
+def test_a_head_on_frictional_collision_carries_no_shear_force(direction):
+    """Along the line of centres, with friction and no spin, the relative velocity has no
+    tangential part: the shear force stays zero, no sphere starts to spin, and the undamped
+    spring gives the velocities back exchanged (restitution 1, to the step's resolution).
+    Oblique lines of centres check every component of the tangential velocity."""
+    n = np.array(direction, float) / np.linalg.norm(direction)
+    sim = Simulation([100.0] * 3, 2, 0)
+    material(sim, 1e8, 1e8, 0.5, 1.0, 1000.0)
+    sim.set_time_step_fraction(0.02)
+    for side in (-1.0, 1.0):
+        sim.create(*(50.0 + side * 1.05 * n), 1, 1)
+    s = sim.scene.spheres
+    s.velocity[0], s.velocity[1] = 0.5 * n, -0.5 * n
+    touched = False
+    for _ in range(100000):
+        sim.cycle(1)
+        c = sim.scene.contacts
+        if c.normal_force.max(initial=0.0) > 0.0:
+            touched = True
+            # (zero to the rounding of the unit normal)
+            assert np.abs(c.shear_force).max() <= 1e-10 * c.normal_force.max(), c.shear_force
+        elif touched:
+            break
+    assert touched
+    assert np.abs(s.angular_velocity).max() < 1e-10
+    assert (s.velocity[1] - s.velocity[0]) @ n == pytest.approx(1.0, rel=1e-3)

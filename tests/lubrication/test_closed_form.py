@@ -105,3 +105,21 @@ def test_implicit_update_matches_small_step_explicit():
     h2, w2, f2 = implicit_normal_gap_update(10., 10., meff, h, 0.01, 0.0, dt,
                                             1.0, 0.1, 1.0)
     assert f2 == 0.0 and w2 == 0.01
+
+
+def test_pressure_on_a_film_flat_to_its_rim_is_stefans():
+    """A gap so far closed that the flat film reaches past the projected disc (ac >= r0):
+    parallel plates a distance hmin apart, whose squeeze pressure is Stefan's
+    p(r) = 3 eta V (a^2 - r^2) / h^3, and force 3 pi eta V a^4 / (2 h^3)."""
+    from trubal.lubrication.closed_form import squeeze_pressure
+    r1 = r2 = 1.0
+    hmin, h0, eta, w = 0.1, -0.3, 2.5, -0.7
+    rstar, r0, ac = film_geometry(r1, r2, h0, hmin)
+    assert ac >= 0.25 * (r1 + r2) and r0 == ac
+    v = -w
+    for r in (0.0, 0.2 * ac, 0.5 * ac, 0.9 * ac):
+        stefan = 3.0 * eta * v * (ac * ac - r * r) / hmin ** 3
+        assert squeeze_pressure(r, r1, r2, h0, w, eta, hmin) == pytest.approx(stefan, rel=1e-12)
+    assert squeeze_pressure(1.01 * ac, r1, r2, h0, w, eta, hmin) == 0.0
+    force = squeeze_force(r1, r2, h0, w, eta, hmin, 1.0, False)
+    assert force == pytest.approx(1.5 * math.pi * eta * v * ac ** 4 / hmin ** 3, rel=1e-12)
