@@ -77,3 +77,11 @@ def test_carried_shear_force_along_the_normal_is_not_inflated():
     c.shear_force[0] = [1e-11, 1e-27, 0.0]    # almost exactly along the normal (x)
     sim.cycle(1)
     assert np.linalg.norm(c.shear_force[0]) < 1e-20
+
+
+@pytest.mark.parametrize("kind,solid", [("sc", np.pi / 6.0), ("fcc", np.pi / (3.0 * np.sqrt(2.0)))])
+def test_porosity_of_touching_lattices(kind, solid):
+    """Simple cubic and face-centred cubic packings of touching spheres have the solid
+    fractions pi/6 and pi/(3 sqrt 2): the porosity PRint and the history report."""
+    sim = lattice(kind, 3, 2.0, 1.0)
+    assert sim.measure()["porosity"] == pytest.approx(1.0 - solid, rel=1e-12)

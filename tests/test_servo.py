@@ -63,3 +63,20 @@ def test_servo_refuses_conflicting_targets(packed):
     sim.set_servo_mode(1)
     with pytest.raises(EngineError, match="mode 1"):
         sim.cycle(1, {"S11": -1e5})
+
+
+@pytest.mark.parametrize("key,axis", [("S11", 0), ("S22", 1), ("S33", 2)])
+def test_one_normal_stress_servo_reaches_its_target(packed, key, axis):
+    """A single normal stress under servo (mode 0), the other axes held: that stress reaches
+    its target, and only its own strain rate moves."""
+    sim = copy.deepcopy(packed)
+    sim.set_servo_gain(2e-8, 2e-2)
+    sim.set_damping(0.7, 5.0, 0, 1)
+    seen = []
+    for _ in range(25):
+        sim.cycle(200, {key: -8e5})
+        seen.append(sim.measure()[f"s{axis + 1}{axis + 1}"])
+    np.testing.assert_allclose(seen[-5:], -8e5, rtol=0.03)
+    rates = sim.scene.cell.strain_rate
+    others = [k for k in range(3) if k != axis]
+    assert not np.any(rates[others]) and rates[axis] != 0.0

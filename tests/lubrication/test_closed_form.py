@@ -123,3 +123,19 @@ def test_pressure_on_a_film_flat_to_its_rim_is_stefans():
     assert squeeze_pressure(1.01 * ac, r1, r2, h0, w, eta, hmin) == 0.0
     force = squeeze_force(r1, r2, h0, w, eta, hmin, 1.0, False)
     assert force == pytest.approx(1.5 * math.pi * eta * v * ac ** 4 / hmin ** 3, rel=1e-12)
+
+
+@pytest.mark.parametrize("h0", [0.05, -0.02, 0.3])
+def test_squeeze_pressure_meets_ambient_at_the_rim_and_is_continuous(h0):
+    """Reynolds' boundary condition: the film's pressure falls to the ambient (zero) at the
+    rim of the disc, and it is continuous where a flattened film meets the curved one."""
+    from trubal.lubrication.closed_form import squeeze_pressure
+    r1, r2, hmin, eta, w = 1.0, 1.5, 0.1, 1.0, -1.0
+    rstar, r0, ac = film_geometry(r1, r2, h0, hmin)
+    peak = squeeze_pressure(0.0, r1, r2, h0, w, eta, hmin)
+    assert peak > 0.0
+    assert abs(squeeze_pressure(r0 * (1 - 1e-9), r1, r2, h0, w, eta, hmin)) < 1e-6 * peak
+    if ac > 0.0:
+        inner = squeeze_pressure(ac * (1 - 1e-9), r1, r2, h0, w, eta, hmin)
+        outer = squeeze_pressure(ac * (1 + 1e-9), r1, r2, h0, w, eta, hmin)
+        assert inner == pytest.approx(outer, rel=1e-6)
