@@ -80,3 +80,16 @@ def test_one_normal_stress_servo_reaches_its_target(packed, key, axis):
     rates = sim.scene.cell.strain_rate
     others = [k for k in range(3) if k != axis]
     assert not np.any(rates[others]) and rates[axis] != 0.0
+
+
+def test_lateral_servo_moves_both_lateral_rates_alike(packed):
+    """S1MS2 controls the mean of s11 and s22 with one correction applied to ed11 and ed22
+    alike (the thesis's lateral servo), leaving ed33 as GRID set it."""
+    sim = copy.deepcopy(packed)
+    sim.set_servo_gain(1e-8, 2e-2)
+    sim.set_strain_rate(0.0, 0.0, -5e-3, 0.0)
+    for _ in range(4):
+        sim.cycle(100, {"S1MS2": -8e5})
+        rates = sim.scene.cell.strain_rate
+        assert rates[0] != 0.0 and rates[0] == rates[1], rates
+        assert rates[2] == -5e-3

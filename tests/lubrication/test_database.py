@@ -174,3 +174,16 @@ def test_interpolation_is_the_thesis_first_order_rule(lub_db):
         got, clamped = table_interp(lub_db.packed(), *state)
         assert not clamped
         assert got == pytest.approx(expect, rel=1e-12, abs=1e-12 * np.abs(values).max())
+
+
+def test_thesis_scaling_beyond_its_table_is_the_closed_form_squeeze():
+    """The thesis's table stops at h0 = 0.25; with its radius scaling, a wider gap gets the
+    closed-form squeeze force (eq. 4.28's factor does not apply there) at the pair's
+    viscosity, flagged."""
+    from trubal.lubrication import squeeze_force
+    spec = dbm.DatabaseSpec(h_range=(-1.0, 0.25), nh=3, nw=3, ntx=2, nty=2, grid=8)
+    db = dbm.build(spec)
+    eta, w = 3.0, -0.02
+    f, st = db.lookup(10.0, 10.0, 0.6, w, eta=eta, radius_scaling="thesis")
+    assert st & ST_OUT_OF_TABLE
+    assert f == pytest.approx(squeeze_force(10., 10., 0.6, w, eta, 0.1, 1.0, True), rel=1e-12)
