@@ -58,6 +58,8 @@ def test_block_slides_at_exactly_mu():
     # before sliding the shear force grows by ks * v * dt a step
     assert shear[9] == pytest.approx(10 * ks * v * dt, rel=1e-3)
     assert c.sliding[0] == 1
+    m = sim.measure()
+    assert m["contacts"] == 1 and m["sliding_fraction"] == 1.0
     assert ratios[-1] == pytest.approx(mu, rel=1e-12)
     assert max(ratios) <= mu * (1 + 1e-12)
     # the shear force on the dragged sphere opposes its motion

@@ -144,3 +144,26 @@ def test_neighbor_list_with_few_boxes(boxes, shear_step):
     got = list(zip(first.tolist(), second.tolist()))
     assert len(got) == len(set(got))
     assert set(got) == want
+
+
+def test_a_free_sphere_crosses_each_face_of_a_box_shaped_cell():
+    """In a cell whose three widths differ, a free sphere moving along each axis leaves
+    through one face and comes back through the opposite one: its centre is the straight
+    path folded into the cell, axis by axis, with each axis's own width."""
+    from trubal.engine.simulation import Simulation
+    from helpers import material
+    lengths = np.array([30.0, 50.0, 70.0])
+    sim = Simulation(list(lengths), 1, 0)
+    material(sim, 1e8, 1e8, 0.5, 1.0, 1000.0)
+    start = np.array([29.0, 1.5, 69.0])
+    sim.create(*start, 1, 1)
+    s = sim.scene.spheres
+    v = np.array([40.0, -30.0, 25.0])
+    s.velocity[0] = v
+    steps = 0
+    while steps * sim.time_step() < 1.5:
+        sim.cycle(200)
+        steps += 200
+    t = steps * sim.time_step()
+    np.testing.assert_allclose(s.position[0], np.mod(start + v * t, lengths), rtol=0,
+                               atol=1e-9 * lengths.max())
