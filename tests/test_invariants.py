@@ -167,3 +167,22 @@ def test_a_free_sphere_crosses_each_face_of_a_box_shaped_cell():
     t = steps * sim.time_step()
     np.testing.assert_allclose(s.position[0], np.mod(start + v * t, lengths), rtol=0,
                                atol=1e-9 * lengths.max())
+
+
+def test_lees_edwards_images_slide_at_twice_ed12_times_the_height():
+    """Simple shear by ed12 slides the image above the top y face by 2 ed12 Ly per unit
+    time (kept within one cell width in x), in a cell whose widths all differ."""
+    from trubal.engine.simulation import Simulation
+    from helpers import material
+    lengths = [30.0, 50.0, 70.0]
+    sim = Simulation(lengths, 1, 0)
+    material(sim, 1e8, 1e8, 0.5, 1.0, 1000.0)
+    sim.create(15.0, 25.0, 35.0, 1, 1)
+    ed12 = 0.3
+    sim.set_strain_rate(0.0, 0.0, 0.0, ed12)
+    sim.cycle(3000)
+    t = 3000 * sim.time_step()
+    slid = 2.0 * ed12 * lengths[1] * t
+    assert slid > lengths[0], "the test should wrap the shear step at least once"
+    assert sim.scene.cell.shear_step == pytest.approx(np.mod(slid, lengths[0]), rel=1e-9)
+    np.testing.assert_allclose(sim.scene.cell.lengths, lengths, rtol=0, atol=0)

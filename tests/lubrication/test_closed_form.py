@@ -139,3 +139,17 @@ def test_squeeze_pressure_meets_ambient_at_the_rim_and_is_continuous(h0):
         inner = squeeze_pressure(ac * (1 - 1e-9), r1, r2, h0, w, eta, hmin)
         outer = squeeze_pressure(ac * (1 + 1e-9), r1, r2, h0, w, eta, hmin)
         assert inner == pytest.approx(outer, rel=1e-6)
+
+
+@pytest.mark.parametrize("ha,hb", [(-0.9, 0.05), (-0.6, -0.2), (0.02, 0.6)])
+def test_primitive_differences_are_integrals_of_the_coefficient(ha, hb):
+    """Phi(hb) - Phi(ha) is the integral of c(h) from ha to hb, checked with scipy's
+    adaptive quadrature, across deep overlaps where the flattened film is split in panels."""
+    from scipy.integrate import quad
+    r1, r2, hmin, hmax = 10.0, 15.0, 0.1, 1.0
+    want, _ = quad(lambda h: squeeze_coefficient(r1, r2, h, 1.0, hmin), ha, hb,
+                   points=[hmin] if ha < hmin < hb else None, epsabs=0, epsrel=1e-11,
+                   limit=200)
+    got = squeeze_primitive(r1, r2, hb, 1.0, hmin, hmax) - \
+        squeeze_primitive(r1, r2, ha, 1.0, hmin, hmax)
+    assert got == pytest.approx(want, rel=1e-7)
