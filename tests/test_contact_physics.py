@@ -87,3 +87,21 @@ def test_porosity_of_touching_lattices(kind, solid):
     fractions pi/6 and pi/(3 sqrt 2): the porosity PRint and the history report."""
     sim = lattice(kind, 3, 2.0, 1.0)
     assert sim.measure()["porosity"] == pytest.approx(1.0 - solid, rel=1e-12)
+
+
+def test_a_lone_pair_is_unbalanced_by_exactly_its_contact_force():
+    """Two spheres with one contact and no other force: each sphere's resultant is the whole
+    contact force (normal and shear), so the unbalanced-force ratio (mean resultant over mean
+    contact force) is 1."""
+    sim = Simulation([50.0, 50.0, 50.0], 2, 0)
+    material(sim, 1e6, 5e5, 0.4, 1.0)
+    sim.create(20.0, 20.0, 20.0, 1, 1)
+    sim.create(20.0, 20.0, 21.99, 1, 1)
+    s = sim.scene.spheres
+    s.fixity[:] = 1
+    s.velocity[1] = (0.03, -0.02, 0.0)      # drag the top sphere across the contact
+    sim.set_time_step_fraction(0.01)
+    sim.cycle(20)
+    c = sim.scene.contacts
+    assert abs(c.shear_force[0, 0]) > 0.0 and abs(c.shear_force[0, 1]) > 0.0
+    assert sim.measure()["unbalanced_force"] == pytest.approx(1.0, rel=1e-12)
