@@ -112,3 +112,28 @@ def test_a_head_on_frictional_collision_carries_no_shear_force(direction):
     assert touched
     assert np.abs(s.angular_velocity).max() < 1e-10
     assert (s.velocity[1] - s.velocity[0]) @ n == pytest.approx(1.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_spheres_that_start_far_apart_still_meet(axis):
+    """Two spheres many radii apart, approaching along one axis: the neighbour list is
+    rebuilt as they travel (their drift outgrows the skin), so they meet and the undamped
+    spring sends them back with their speeds exchanged."""
+    sim = Simulation([100.0] * 3, 2, 0)
+    material(sim, 1e8, 1e8, 0.5, 1.0, 1000.0)
+    sim.set_time_step_fraction(0.1)
+    for side in (-1.0, 1.0):
+        centre = [50.0, 50.0, 50.0]
+        centre[axis] += side * 8.0
+        sim.create(*centre, 1, 1)
+    s = sim.scene.spheres
+    s.velocity[0, axis], s.velocity[1, axis] = 2.0, -2.0
+    touched = False
+    for _ in range(2000):
+        sim.cycle(10)
+        if sim.scene.contacts.normal_force.max(initial=0.0) > 0.0:
+            touched = True
+        elif touched:
+            break
+    assert touched, "the spheres passed through each other"
+    assert s.velocity[1, axis] - s.velocity[0, axis] == pytest.approx(4.0, rel=1e-2)
