@@ -85,7 +85,7 @@ def test_carried_shear_force_along_the_normal_is_not_inflated():
 def test_porosity_of_touching_lattices(kind, solid):
     """Simple cubic and face-centred cubic packings of touching spheres have the solid
     fractions pi/6 and pi/(3 sqrt 2): the porosity PRint and the history report."""
-    sim = lattice(kind, 3, 2.0, 1.0)
+    sim = lattice(kind, 3, 3.0, 1.5)      # (not radius 1: r**3 would hide a mistake)
     assert sim.measure()["porosity"] == pytest.approx(1.0 - solid, rel=1e-12)
 
 
