@@ -17,6 +17,22 @@ A = ((50.0, 48.5, 50.0), (0.05, 0.4, 0.3), (0.7, -0.2, 0.5))
 B = ((50.3, 50.5, 50.6), (-0.1, -0.4, -0.2), (-0.3, 0.4, 0.1))
 
 
+def run_until_apart(sim, chunk=1, limit=200000, during=None):
+    """Cycle (``chunk`` steps at a time) until the spheres have met and parted again; call
+    ``during(contacts)`` after each chunk spent in contact.  True if they met."""
+    touched = False
+    for _ in range(limit // chunk):
+        sim.cycle(chunk)
+        c = sim.scene.contacts
+        if c.normal_force.max(initial=0.0) > 0.0:
+            touched = True
+            if during is not None:
+                during(c)
+        elif touched:
+            break
+    return touched
+
+
 def collide(first, second, kn=1e8):
     sim = Simulation([100.0] * 3, 2, 0)
     material(sim, kn, kn, 0.5, 1.0, 1000.0)
@@ -28,14 +44,7 @@ def collide(first, second, kn=1e8):
         s.angular_velocity[k] = spin
     before = totals(s)
     spins = s.angular_velocity.copy()
-    touched, sliding = False, 0
-    for _ in range(200000):
-        sim.cycle(1)
-        if sim.scene.contacts.normal_force.max(initial=0.0) > 0.0:
-            touched = True
-        elif touched:
-            break
-    assert touched, "the spheres never met"
+    assert run_until_apart(sim), "the spheres never met"
     impulse = np.abs(s.inertia[:, None] * (s.angular_velocity - spins)).sum()
     return before, totals(s), impulse, s.angular_velocity.copy()
 
@@ -99,17 +108,11 @@ def test_a_head_on_frictional_collision_carries_no_shear_force(direction):
         sim.create(*(50.0 + side * 1.05 * n), 1, 1)
     s = sim.scene.spheres
     s.velocity[0], s.velocity[1] = 0.5 * n, -0.5 * n
-    touched = False
-    for _ in range(100000):
-        sim.cycle(1)
-        c = sim.scene.contacts
-        if c.normal_force.max(initial=0.0) > 0.0:
-            touched = True
-            # (zero to the rounding of the unit normal)
-            assert np.abs(c.shear_force).max() <= 1e-10 * c.normal_force.max(), c.shear_force
-        elif touched:
-            break
-    assert touched
+
+    def no_shear(c):        # (zero to the rounding of the unit normal)
+        assert np.abs(c.shear_force).max() <= 1e-10 * c.normal_force.max(), c.shear_force
+
+    assert run_until_apart(sim, limit=100000, during=no_shear)
     assert np.abs(s.angular_velocity).max() < 1e-10
     assert (s.velocity[1] - s.velocity[0]) @ n == pytest.approx(1.0, rel=1e-3)
 
@@ -128,12 +131,5 @@ def test_spheres_that_start_far_apart_still_meet(axis):
         sim.create(*centre, 1, 1)
     s = sim.scene.spheres
     s.velocity[0, axis], s.velocity[1, axis] = 2.0, -2.0
-    touched = False
-    for _ in range(2000):
-        sim.cycle(10)
-        if sim.scene.contacts.normal_force.max(initial=0.0) > 0.0:
-            touched = True
-        elif touched:
-            break
-    assert touched, "the spheres passed through each other"
+    assert run_until_apart(sim, chunk=10, limit=20000), "the spheres passed through each other"
     assert s.velocity[1, axis] - s.velocity[0, axis] == pytest.approx(4.0, rel=1e-2)
