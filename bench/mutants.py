@@ -55,6 +55,7 @@ MODULES = {
 # invariance), not bit-for-bit snapshots
 ENGINE_ORACLES = ["tests/test_contact_physics.py", "tests/test_collision.py",
                   "tests/test_conservation.py", "tests/test_invariants.py",
+                  "tests/test_pair_kinematics.py",
                   "tests/test_servo.py"]
 FLUID_ORACLES = ["tests/lubrication/test_closed_form.py", "tests/lubrication/test_reynolds.py",
                  "tests/lubrication/test_database.py"]

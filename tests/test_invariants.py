@@ -186,3 +186,18 @@ def test_lees_edwards_images_slide_at_twice_ed12_times_the_height():
     assert slid > lengths[0], "the test should wrap the shear step at least once"
     assert sim.scene.cell.shear_step == pytest.approx(np.mod(slid, lengths[0]), rel=1e-9)
     np.testing.assert_allclose(sim.scene.cell.lengths, lengths, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("shear_step", [0.0, 9.5])
+def test_a_centre_on_a_far_face_folds_to_the_near_one(shear_step):
+    """The cell is the half-open box [0, L): a centre exactly on a far face is the image of
+    one on the near face, in each axis (crossing the y face also moves x by the shear
+    step)."""
+    L = np.array([50.0, 40.0, 45.0])
+    pos = np.array([[50.0, 7.0, 9.0], [3.0, 7.0, 45.0], [50.0, 7.0, 45.0],
+                    [-50.0, 7.0, 90.0], [3.0, 40.0, 9.0]])
+    want = np.array([[0.0, 7.0, 9.0], [3.0, 7.0, 0.0], [0.0, 7.0, 0.0],
+                     [0.0, 7.0, 0.0], [(3.0 - shear_step) % 50.0, 0.0, 9.0]])
+    wrap_positions(pos, L, shear_step)
+    np.testing.assert_array_equal(pos, want)
+    assert np.all((pos >= 0.0) & (pos < L))

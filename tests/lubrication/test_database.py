@@ -187,3 +187,35 @@ def test_thesis_scaling_beyond_its_table_is_the_closed_form_squeeze():
     f, st = db.lookup(10.0, 10.0, 0.6, w, eta=eta, radius_scaling="thesis")
     assert st & ST_OUT_OF_TABLE
     assert f == pytest.approx(squeeze_force(10., 10., 0.6, w, eta, 0.1, 1.0, True), rel=1e-12)
+
+
+@pytest.mark.parametrize("r1,r2", [(8.0, 12.0), (6.0, 6.0), (15.0, 25.0)])
+def test_similarity_scaling_follows_the_closed_form_coefficients(lub_db, r1, r2):
+    """Another pair of spherical films is the table's pair at the mapped gap, times the ratio
+    of the two pairs' closed-form squeeze coefficients (the similarity rule, checked against
+    the closed form rather than the look-up's own shortcut for that ratio)."""
+    from trubal.lubrication.closed_form import squeeze_coefficient
+    hmin, rref = lub_db.spec.hmin, lub_db.spec.radius
+    for h0, w, spin in ((0.3, -0.02, 0.0), (0.6, -0.01, 0.005)):
+        hq = h0 * 0.5 * rref * (r1 + r2) / (r1 * r2)      # the gap scaled to R*_ref
+        # the reference pair at hq with the same entrainment speed |U| = R2 wx2
+        ref, st_ref = lub_db.lookup(rref, rref, hq, w, wx2=spin * r2 / rref)
+        got, st = lub_db.lookup(r1, r2, h0, w, wx2=spin)
+        ratio = (squeeze_coefficient(r1, r2, h0, 1.0, hmin)
+                 / squeeze_coefficient(rref, rref, hq, 1.0, hmin))
+        assert st == st_ref == 0
+        assert got == pytest.approx(ref * ratio, rel=1e-9)
+
+
+def test_a_table_without_separating_velocities_gives_a_separating_pair_no_force():
+    """A table built for approach only (w up to 0) cannot scale a separating pair into its
+    range; the pair is clamped to the w = 0 nodes, where a film with no spin carries no
+    pressure at all, and flagged."""
+    spec = dbm.DatabaseSpec(h_range=(-0.5, 0.5), nh=3, w_range=(-0.05, 0.0), nw=3,
+                            ntx=2, nty=2, grid=8)
+    db = dbm.build(spec)
+    f, st = db.lookup(10.0, 10.0, 0.2, 0.01)
+    assert st & ST_OUT_OF_TABLE
+    assert f == 0.0
+    f, st = db.lookup(10.0, 10.0, 0.2, -0.01)      # and an approaching one still works
+    assert st == 0 and f > 0.0

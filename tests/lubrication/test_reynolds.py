@@ -8,7 +8,7 @@ from trubal.lubrication import (M_CLOSED, M_DIRECT, ST_CAP,
                                 ST_INACTIVE, default_params, pair_force,
                                 solve_pair, work_size)
 from trubal.lubrication.closed_form import squeeze_force, squeeze_pressure
-from trubal.lubrication.constants import (CAV_NONE, CAV_POSTHOC,
+from trubal.lubrication.constants import (CAV_NONE, CAV_POSTHOC, KIN_THESIS,
                                           P_RIM_CX)
 
 GRIDS = (10, 20, 40, 80)
@@ -190,9 +190,54 @@ def test_linear_in_viscosity_and_homogeneous():
     a = _solve(10.0, 15.0, STATE)
     b = solve_pair(r1=10.0, r2=15.0, grid=40, eta=3.0, **STATE)
     assert b.fz == pytest.approx(3.0 * a.fz, rel=1e-6)
+    # the tangential force carries the sliding (Couette) part of the pressure, which the
+    # normal force of this squeeze-dominated state hardly sees
+    assert a.fx != 0.0 and b.fx == pytest.approx(3.0 * a.fx, rel=1e-6)
+    assert b.fy == pytest.approx(3.0 * a.fy, rel=1e-6)
     scaled = {k: (v * 2.0 if k != "h0" else v) for k, v in STATE.items()}
     c = _solve(10.0, 15.0, scaled)
     assert c.fz == pytest.approx(2.0 * a.fz, rel=1e-6)
+
+
+def test_thesis_scheme_is_linear_in_viscosity():
+    """The thesis's non-conservative scheme too: three times the viscosity, three times the
+    pressure and every force component (its sliding terms included).  Converged hard: its
+    own stopping rule is an absolute change, which stops a stiffer problem at another point."""
+    st = dict(h0=0.3, w=-0.01, ux=0.004, uy=-0.006, wx1=0.0011, wy1=-0.0023, wx2=0.0031,
+              wy2=0.0017, thesis_tol=1e-10, max_iter=100000)
+    a = solve_pair(r1=10.0, r2=15.0, grid=20, method="thesis", **st)
+    b = solve_pair(r1=10.0, r2=15.0, grid=20, method="thesis", eta=3.0, **st)
+    assert a.fz > 0.0 and abs(a.fx) > 1e-3 * a.fz
+    for one, three in ((a.fz, b.fz), (a.fx, b.fx), (a.fy, b.fy)):
+        assert three == pytest.approx(3.0 * one, rel=1e-7)
+
+
+def test_thesis_kinematics_in_a_quarter_turned_frame():
+    """With the thesis's surface kinematics (velocities that vary over the film with the
+    spins) the direct solver must still be indifferent to how the tangential frame is
+    turned: a quarter turn of every tangential velocity and spin turns the tangential force
+    and leaves the normal force."""
+    a = solve_pair(r1=10.0, r2=15.0, grid=40, kinematics=KIN_THESIS, **STATE)
+    q = solve_pair(r1=10.0, r2=15.0, grid=40, kinematics=KIN_THESIS,
+                   **_rotate_state(STATE, math.pi / 2))
+    plain = _solve(10.0, 15.0, STATE)
+    assert abs(a.fx - plain.fx) > 1e-3 * abs(plain.fx), "the kinematics made no difference"
+    assert q.fz == pytest.approx(a.fz, rel=1e-6)
+    assert q.fx == pytest.approx(-a.fy, rel=1e-5, abs=1e-9 * a.fz)
+    assert q.fy == pytest.approx(a.fx, rel=1e-5, abs=1e-9 * a.fz)
+
+
+def test_a_work_array_used_for_another_grid_gives_the_same_answer():
+    """The solver keeps its grid geometry in the work array; a work array last used for a
+    finer grid (as when the Reynolds grid is changed between cycles) must give what a fresh
+    one gives."""
+    st = dict(r1=10.0, r2=15.0, **STATE)
+    fresh = [solve_pair(grid=n, **st) for n in (40, 20)]
+    work = np.zeros(work_size(40))
+    reused = [solve_pair(grid=n, work=work, **st) for n in (40, 20, 40)]
+    for got, want in zip(reused, fresh + fresh[:1]):
+        assert (got.fz, got.fx, got.fy) == pytest.approx((want.fz, want.fx, want.fy),
+                                                         rel=1e-9)
 
 
 def test_self_similar_scaling():
