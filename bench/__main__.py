@@ -9,6 +9,9 @@ perf        bench/performance.py: throughput against N (with tiled large scenes 
             exponent), the cost of each effect alone, per-Cycle overhead, start-up time.
 lubricated  bench/lubricated.py: triaxial-long.dat dry and with viscosity 1 by each method
             (`python -m bench lubricated --help` for its options).
+whole-test  bench/whole_test.py: what each setting (time step, rate, damping, sample size,
+            lubrication method) costs and gains on the whole triaxial result, against a
+            converged reference; writes docs/accuracy.md's first section (resumes).
 mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
             fast oracle tests (`python -m bench mutants --help`; not in CI).
 Results are printed and saved as CSV in bench/results/.
@@ -135,6 +138,9 @@ def main():
         from .lubricated import main as lubricated
         lubricated(sys.argv[2:])
         return
+    if sys.argv[1:2] == ["whole-test"]:
+        from .whole_test import main as whole_test
+        raise SystemExit(whole_test(sys.argv[2:]))
     if sys.argv[1:2] == ["mutants"]:
         from .mutants import main as mutants
         mutants(sys.argv[2:])

@@ -42,6 +42,7 @@ def info(sim, m) -> str:
         f"  porosity {m['porosity']:.5f}   constraint ratio {m['constraint_ratio']:.4f}   "
         f"kinetic energy {m['kinetic_energy']:.5e}   unbalanced force ratio "
         f"{m['unbalanced_force']:.4e}",
+        _inertial_line(sim),
         f"  servo gain {sc.servo.gain:g}  edmax {sc.servo.max_strain_rate:g}  mode "
         f"{sc.servo.mode}   damping " + (
             f"{sc.damping.critical_fraction:g} at {sc.damping.frequency:g} (mass "
@@ -71,6 +72,18 @@ def info(sim, m) -> str:
         lines.append(f"  boxes: {sim.box_note}")
     lines.extend(_extra_info(sim))
     return "\n".join(lines)
+
+
+def _inertial_line(sim):
+    from .engine.measure import QUASI_STATIC_INERTIAL
+    i, rate, d, rho, p = sim.inertial_number()
+    if not np.isfinite(i):
+        return (f"  inertial number undefined (mean stress {-p:.4g} is not compressive)   "
+                f"shear rate {rate:.4g}")
+    where = "quasi-static" if i <= QUASI_STATIC_INERTIAL else "ABOVE the quasi-static limit"
+    return (f"  inertial number {i:.3e} ({where} {QUASI_STATIC_INERTIAL:g}: help Cycle)   "
+            f"shear rate {rate:.4g}  mean diameter {d:.4g}  density {rho:.4g}  "
+            f"pressure {p:.4g}")
 
 
 def _extra_info(sim):

@@ -86,6 +86,7 @@ class Session:
         self._cycled = None      # the problem whose last scene-changing command was a Cycle
         self._resume = False
         self.vtk_series = None
+        self._inertial_warned = False    # the inertial-number warning is given once
 
     # ----- output -------------------------------------------------------------------------
     def say(self, text, printed=False):
@@ -377,7 +378,23 @@ class Session:
                       "the state is consistent")
         if rep.hertz:
             self._hertz_warning()
+        self._inertial_warning(sim)
         return rep
+
+    def _inertial_warning(self, sim):
+        """Once a session: the run has left the quasi-static range its results assume."""
+        from .engine.measure import QUASI_STATIC_INERTIAL
+        if self._inertial_warned:
+            return
+        i = sim.inertial_number()[0]
+        if i > QUASI_STATIC_INERTIAL:
+            self._inertial_warned = True
+            self.warn(f"warning: the inertial number is {i:.2g} (shear rate x mean diameter x "
+                      f"sqrt(density / pressure)), above {QUASI_STATIC_INERTIAL:g}, where the "
+                      f"thesis's triaxial result starts to depend on the loading rate; a "
+                      f"slower GRID rate (more cycles) gives a result nearer the quasi-static "
+                      f"one (help Cycle; docs/accuracy.md, 'The whole test'). Said once a "
+                      f"session")
 
 
     def do_print(self, c):

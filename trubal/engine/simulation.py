@@ -17,7 +17,7 @@ from . import neighbors
 from . import walls as wall_logic
 from .cycle_prep import save_state, scene_summary
 from .generate import place_spheres
-from .measure import contact_statistics, solid_volume
+from .measure import contact_statistics, inertial_number, solid_volume
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Scene)
 from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN, N_SERVO,
@@ -1472,6 +1472,13 @@ class Simulation:
             "shear_step": cell.shear_step,
             "width_x": cell.lengths[0], "width_y": cell.lengths[1], "width_z": cell.lengths[2],
         }
+
+    def inertial_number(self):
+        """(I, shear rate, mean diameter, density, pressure) of the cell's current strain
+        rates and stress: measure.inertial_number."""
+        s = self.scene.spheres
+        return inertial_number(self.scene.cell.strain_rate, s.radius, s.mass,
+                               self.scene.stress)
 
     # ----- snapshots ----------------------------------------------------------------------
     def save(self, path, extra_meta=None):
