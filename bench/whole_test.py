@@ -63,6 +63,13 @@ KNOBS = {
                                    for m in ("closed", "database", "direct grid 10")],
     "N": [(f"N {n}", dict(THESIS, n=n)) for n in (300, 1000, 3000)],
 }
+# the wet test's own reference and time-step check (viscosity 1 by the database method)
+WET_REFERENCE = dict(REFERENCE, vis=1.0, method="database")
+WET_CHECKS = {"vis 1 database, reference's time step and rate - dry reference":
+              (WET_REFERENCE, REFERENCE),
+              "vis 1 database, half the thesis's time step - at the thesis's":
+              (dict(THESIS, frac=0.025, vis=1.0, method="database"),
+               dict(THESIS, vis=1.0, method="database"))}
 SEEDS = {300: 6, 1000: 4, 3000: 3}
 WET_SEEDS = 3                      # the fluid runs cost 10-40 times a dry one
 OUTCOMES = [("peak_deviator", "peak deviator", "Pa"),
@@ -89,7 +96,8 @@ def seeds_for(s):
 
 def all_runs():
     points = {}
-    for label, s in [("reference", REFERENCE), *CHECKS.items()] + [
+    wet = [(label, a) for label, (a, _) in WET_CHECKS.items()]
+    for label, s in [("reference", REFERENCE), *CHECKS.items()] + wet + [
             x for knob in KNOBS.values() for x in knob]:
         for seed in seeds_for(s):
             points[name_of(s, seed)] = (s, seed)
@@ -391,8 +399,12 @@ def _findings(ref_mean):
             f"peak deviator (one standard deviation), falling to {sizes[big][2] / ref:.1%} at "
             f"{big:,} spheres.  It is the largest error of any one result the thesis reports.",
             f"- **The sample size's bias: the 300-sphere mean is {bias:+.1%} ± {bias_se:.1%} "
-            f"against the {big:,}-sphere mean** at the same settings: small periodic samples "
-            "are stronger at their peak.",
+            f"against the {big:,}-sphere mean** at the same settings (" + ", ".join(
+                f"{n:,}: {(v[0] - sizes[big][0]) / ref:+.1%} ± "
+                f"{math.hypot(v[1], sizes[big][1]) / ref:.1%}"
+                for n, v in sorted(sizes.items()) if n != big) + "): the means fall with "
+            "the size, so small periodic samples look stronger at their peak, though with "
+            "this many samples the bias is only about two standard errors from zero.",
             f"- **The loading rate with the thesis's damping: {th[0] / ref:+.1%} ± "
             f"{th[1] / ref:.1%}** against the reference, paired.  It comes from the damping's "
             "stiffness-proportional dashpots (`beta kn` on each contact's relative velocity), "
@@ -459,9 +471,10 @@ def _fluid_rows(ref_mean, table):
            "(physics, not error), and how far each method is from the finest one that a "
            "whole test affords here, the direct method on a 10 x 10 grid (20 x 20 and "
            "40 x 40 take about 4 and 25 times as long again: 'Whole triaxial run' below "
-           "compares them over 1000 cycles).  There is no slow-rate wet reference: the "
-           "viscous forces are proportional to the loading rate, so at the reference's rate "
-           "the wet test tends to the dry one.", "",
+           "compares them over 1000 cycles).  The wet test's own reference is the dry "
+           "reference's time step and rate with the fluid on (database method); the viscous "
+           "forces are proportional to the loading rate, so it can only come nearer the dry "
+           "one, and the row below shows it does.", "",
            "| difference | samples | wall s | " + " | ".join(t for _, t, _ in OUTCOMES)
            + " |", "|" + "---|" * (3 + len(OUTCOMES))]
     for label, s, base in rows:
@@ -472,7 +485,14 @@ def _fluid_rows(ref_mean, table):
             out_wall = paired(finest, THESIS)[1]
         cells = [_cell(k, d[k][0], d[k][1], ref_mean[k], 5) for k, _, _ in OUTCOMES]
         out.append(f"| {label} | {n} | {wall:.1f} | " + " | ".join(cells) + " |")
-    out.append(f"\nThe direct method on a 10 x 10 grid took {out_wall:.0f} s a run.\n")
+    for label, (s, base) in WET_CHECKS.items():
+        d, wall, n = paired(s, base)
+        cells = [_cell(k, d[k][0], d[k][1], ref_mean[k], 5) for k, _, _ in OUTCOMES]
+        out.append(f"| {label} | {n} | {wall:.1f} | " + " | ".join(cells) + " |")
+    out.append(f"\nThe direct method on a 10 x 10 grid took {out_wall:.0f} s a run.  The last "
+               "two rows are the wet test's own reference (the dry reference's time step and "
+               "rate, with the fluid) against the dry one, and its time step halved at the "
+               "thesis's rate.\n")
     return out
 
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .engine.measure import QUASI_STATIC_INERTIAL
 from .engine.periodic import branch_vector
 
 
@@ -75,7 +76,6 @@ def info(sim, m) -> str:
 
 
 def _inertial_line(sim):
-    from .engine.measure import QUASI_STATIC_INERTIAL
     i, rate, d, rho, p = sim.inertial_number()
     if not np.isfinite(i):
         return (f"  inertial number undefined (mean stress {-p:.4g} is not compressive)   "

@@ -12,6 +12,7 @@ import sys
 from dataclasses import dataclass
 
 from . import report
+from .engine.measure import QUASI_STATIC_INERTIAL
 from .engine.simulation import EngineError, InstabilityError, OutOfRange, Simulation
 from .engine.snapshot import SnapshotError
 from .history import History
@@ -383,7 +384,6 @@ class Session:
 
     def _inertial_warning(self, sim):
         """Once a session: the run has left the quasi-static range its results assume."""
-        from .engine.measure import QUASI_STATIC_INERTIAL
         if self._inertial_warned:
             return
         i = sim.inertial_number()[0]
@@ -395,7 +395,6 @@ class Session:
                       f"slower GRID rate (more cycles) gives a result nearer the quasi-static "
                       f"one (help Cycle; docs/accuracy.md, 'The whole test'). Said once a "
                       f"session")
-
 
     def do_print(self, c):
         m = self.sim.measure()
