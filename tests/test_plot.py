@@ -123,3 +123,40 @@ def test_command(history, tmp_path):
     assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
     r = runner.invoke(plot_command, [str(history), "-o", str(out), "--kind", "shear"])
     assert r.exit_code == 2
+
+
+def _rewrite(src, dst, drop=(), extra=None):
+    """A copy of history src without the columns in drop, with an extra column appended."""
+    import csv
+    with open(src, newline="") as fh:
+        rows = list(csv.reader(fh))
+    keep = [k for k, name in enumerate(rows[0]) if name not in drop]
+    with open(dst, "w", newline="") as fh:
+        w = csv.writer(fh)
+        for n, row in enumerate(rows):
+            out = [row[k] for k in keep]
+            if extra:
+                out.append(extra if n == 0 else "1.5")
+            w.writerow(out)
+    return dst
+
+
+def test_a_history_from_another_version_still_plots(history, tmp_path):
+    """A history that lacks columns the figures do not draw (written before they existed) or
+    has one they do not know (written after) gives the same figures; one that lacks a drawn
+    column is refused, naming it."""
+    older = _rewrite(history, tmp_path / "older.history.csv",
+                     drop=("kinetic_energy", "sliding_fraction", "ed11", "ed22", "ed33"))
+    newer = _rewrite(history, tmp_path / "newer.history.csv", extra="mechanical_coordination")
+    want = load_history(history)
+    for path in (older, newer):
+        got = load_history(path)
+        for c in ("cycle", "s33", "e33", "coordination", "porosity"):
+            np.testing.assert_array_equal(got[c], want[c])
+        fig = plot_histories([path], tmp_path / f"{path.stem}.png")
+        x, y = _labelled_lines(fig.axes[0])[0].get_data()
+        np.testing.assert_allclose(y, -want["deviator"], rtol=1e-9, atol=1e-9)
+    assert "kinetic_energy" not in load_history(older)
+    broken = _rewrite(history, tmp_path / "broken.history.csv", drop=("s33",))
+    with pytest.raises(PlotError, match="columns missing: s33"):
+        load_history(broken)

@@ -35,6 +35,11 @@ from .history import COLUMNS
 KINDS = ("triaxial", "compaction")
 _SOURCES = ("cycle", "print")
 _NUMERIC = [c for c in COLUMNS if c != "source"]
+# the columns the figures draw: a history written before a later column was added (or after
+# one the figures do not use was dropped) still plots
+PLOTTED = ("cycle", "s11", "s22", "s33", "mean_stress", "e11", "e22", "e33",
+           "volumetric_strain", "porosity", "coordination", "constraint_ratio",
+           "unbalanced_force")
 
 
 class PlotError(Exception):
@@ -69,12 +74,13 @@ def load_history(path) -> dict:
         if not header:
             raise PlotError(f"{path}: empty file, not a TRUBAL history file")
         header = [h.strip() for h in header]
-        missing = [c for c in COLUMNS if c not in header]
+        missing = [c for c in ("source", *PLOTTED) if c not in header]
         if missing:
             shown = ", ".join(missing[:6]) + (" ..." if len(missing) > 6 else "")
             raise PlotError(f"{path}: not a TRUBAL history file (columns missing: {shown}); "
                             f"give the <deck>.history.csv that 'trubal run' writes")
-        where = {c: header.index(c) for c in COLUMNS}
+        numeric = [c for c in _NUMERIC if c in header]
+        where = {c: header.index(c) for c in ("source", *numeric)}
         values, order = [], []
         try:
             for row in reader:
@@ -87,9 +93,9 @@ def load_history(path) -> dict:
                 if row[where["source"]].strip() not in _SOURCES:
                     continue
                 try:
-                    values.append([float(row[where[c]]) for c in _NUMERIC])
+                    values.append([float(row[where[c]]) for c in numeric])
                 except ValueError:
-                    bad = next(c for c in _NUMERIC if not _is_float(row[where[c]]))
+                    bad = next(c for c in numeric if not _is_float(row[where[c]]))
                     raise PlotError(f"{path}:{line}: column {bad} holds "
                                     f"{row[where[bad]]!r}, not a number") from None
                 order.append(len(order))
@@ -98,14 +104,14 @@ def load_history(path) -> dict:
     if not values:
         raise PlotError(f"{path}: the history has no cycle or print rows to plot")
     a = np.array(values, dtype=np.float64)
-    cycle = a[:, _NUMERIC.index("cycle")]
+    cycle = a[:, numeric.index("cycle")]
     # stable sort by cycle, then keep the last row of each cycle
     idx = np.argsort(cycle, kind="stable")
     cycle_sorted = cycle[idx]
     keep = np.ones(idx.shape[0], bool)
     keep[:-1] = cycle_sorted[1:] != cycle_sorted[:-1]
     a = a[idx[keep]]
-    return {c: a[:, k] for k, c in enumerate(_NUMERIC)}
+    return {c: a[:, k] for k, c in enumerate(numeric)}
 
 
 def _is_float(text) -> bool:
