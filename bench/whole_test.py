@@ -14,8 +14,9 @@ apart: it is the statistical error of a single run, and only a larger sample (th
 brings it down.
 
 Runs are resumable: each leaves bench/results/whole-test/runs/<name>/result.json, and a
-compacted sample is made once per (N, seed).  `--report` only rewrites the section "The whole
-test" of docs/accuracy.md and its figures from what has been run.
+compacted sample is made once per (N, seed); at the end every result is gathered into
+bench/whole_test_results.json (kept in git).  `--report` only rewrites the section "The whole
+test" of docs/accuracy.md and its figures, from the runs folder or that file.
 """
 from __future__ import annotations
 
@@ -213,13 +214,43 @@ def run_all(jobs):
 
 # ----- the report ---------------------------------------------------------------------------
 
+# every run's result.json in one file kept in git, so that `--report` works from a clone
+RECORD = ROOT / "bench" / "whole_test_results.json"
+_RECORDED = None
+
+
+def _recorded():
+    global _RECORDED
+    if _RECORDED is None:
+        _RECORDED = json.loads(RECORD.read_text()) if RECORD.exists() else {}
+    return _RECORDED
+
+
 def results_of(s):
+    """The results of setting s, from the runs folder, or from RECORD where a run is not
+    there (a clone that has not run the study)."""
     out = []
     for seed in seeds_for(s):
-        p = OUT / "runs" / name_of(s, seed) / "result.json"
+        name = name_of(s, seed)
+        p = OUT / "runs" / name / "result.json"
         if p.exists():
             out.append(json.loads(p.read_text()))
+        elif name in _recorded():
+            out.append(_recorded()[name])
     return out
+
+
+def record():
+    """Write RECORD from the runs on record (after a study)."""
+    runs = {}
+    for name in all_runs():
+        p = OUT / "runs" / name / "result.json"
+        if p.exists():
+            runs[name] = json.loads(p.read_text())
+        elif name in _recorded():
+            runs[name] = _recorded()[name]
+    RECORD.write_text(json.dumps(runs, indent=0, sort_keys=True) + "\n")
+    print(f"wrote {RECORD.relative_to(ROOT)} ({len(runs)} runs)")
 
 
 def paired(s, base):
@@ -622,6 +653,7 @@ def main(argv=None):
         return 0
     if not a.report:
         run_all(a.jobs)
+        record()
     report()
     return 0
 
