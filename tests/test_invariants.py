@@ -201,3 +201,8 @@ def test_a_centre_on_a_far_face_folds_to_the_near_one(shear_step):
     wrap_positions(pos, L, shear_step)
     np.testing.assert_array_equal(pos, want)
     assert np.all((pos >= 0.0) & (pos < L))
+    # a centre a rounding error below a near face folds to L - tiny, which rounds to L: it
+    # must land on the near face again, not on the far one or anywhere else
+    tiny = np.array([[-1e-17, 7.0, 9.0], [3.0, 7.0, -1e-17], [3.0, -1e-17, 9.0]])
+    wrap_positions(tiny, L, 0.0)
+    np.testing.assert_array_equal(tiny, [[0.0, 7.0, 9.0], [3.0, 7.0, 0.0], [3.0, 0.0, 9.0]])

@@ -11,7 +11,8 @@ where t is the tangential part of the velocity of j's contact point relative to 
     vj - vi + L d - rj (wj x n) - ri (wi x n),
 L the velocity gradient of the cell's strain rates (simple shear at 2 ed12, the rate at which
 the periodic images slide; tests/test_invariants.py), and each sphere the resultant and
-moment of its contact's forces. Pairs just parted keep no force."""
+moment of its contact's forces. Pairs just parted keep no force. Each sphere moves by
+(v + L x) dt and turns by w dt."""
 import os
 import subprocess
 import sys
@@ -128,6 +129,15 @@ def errors(pairs):
     largest value of its kind, and how many pairs joined spheres of different blocks."""
     sim = scene(pairs)
     fn, shear, sliding, force, moment = expected(sim)
+    # held spheres move with their velocity plus the cell's affine field, and turn with
+    # their spin (none of these centres is near a face, so nothing folds)
+    s = sim.scene.spheres
+    e11, e22, e33, e12 = sim.scene.cell.strain_rate
+    gradient = np.array([[e11, 2.0 * e12, 0.0], [0.0, e22, 0.0], [0.0, 0.0, e33]])
+    dt = sim.time_step()
+    start, turned = s.position.copy(), s.rotation.copy()
+    moved = (s.velocity + s.position @ gradient.T) * dt
+    spun = s.angular_velocity * dt
     sim.cycle(1)
     s, c = sim.scene.spheres, sim.scene.contacts
     threaded = sim._threaded
@@ -137,6 +147,7 @@ def errors(pairs):
         return float(np.abs(a - b).max() / np.abs(b).max())
     return {"normal": rel(c.normal_force, fn), "shear": rel(c.shear_force, shear),
             "force": rel(s.force, force), "moment": rel(s.moment, moment),
+            "moved": rel(s.position - start, moved), "turned": rel(s.rotation - turned, spun),
             "sliding_wrong": int((c.sliding.astype(bool) != sliding).sum()),
             "sliding": int(sliding.sum()), "cross": cross,
             "threads": numba.get_num_threads()}
@@ -146,6 +157,8 @@ def check(e, cross):
     # (the contacts see the positions before the step moves them: only rounding differs)
     for what in ("normal", "shear", "force", "moment"):
         assert e[what] < 1e-9, (what, e)
+    for what in ("moved", "turned"):       # (a difference of positions: rounding of x)
+        assert e[what] < 1e-7, (what, e)
     assert e["sliding_wrong"] == 0 and e["sliding"] > 10, e
     if cross:
         assert e["cross"] > 50, ("too few pairs between blocks", e)

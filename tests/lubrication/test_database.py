@@ -219,3 +219,29 @@ def test_a_table_without_separating_velocities_gives_a_separating_pair_no_force(
     assert f == 0.0
     f, st = db.lookup(10.0, 10.0, 0.2, -0.01)      # and an approaching one still works
     assert st == 0 and f > 0.0
+
+
+@pytest.mark.parametrize("r", [10.0, 15.0, 7.0])
+def test_thesis_radius_scaling_is_its_eq_4_28_factor(lub_db, r):
+    """The thesis's scaling looks the state up as it is and multiplies by eq. 4.28's
+    2.60041 (R1 + R2)/20 - 1.60041: exactly 1 for its own pair of radius 10."""
+    h0, w = 0.3, -0.02
+    ref, _ = lub_db.lookup(10.0, 10.0, h0, w, radius_scaling="thesis")
+    got, st = lub_db.lookup(r, r, h0, w, radius_scaling="thesis")
+    assert st == 0
+    assert got == pytest.approx((2.60041 * 2.0 * r / 20.0 - 1.60041) * ref, rel=1e-12)
+    assert ref == pytest.approx(lub_db.lookup(10.0, 10.0, h0, w)[0], rel=1e-12)
+
+
+def test_thesis_scaling_beyond_the_tables_rotation_range_is_homogeneous(lub_db):
+    """The thesis's look-up takes the relative rotation rates about both frame axes as they
+    are: a rate beyond the table's range is scaled into it exactly (F(l v) = l F(v)), about
+    either axis, and not flagged."""
+    h0 = 0.25
+    for axis in ("wx2", "wy2"):
+        fast, st = lub_db.lookup(10.0, 10.0, h0, -0.05, radius_scaling="thesis",
+                                 **{axis: 0.04})
+        slow, _ = lub_db.lookup(10.0, 10.0, h0, -0.025, radius_scaling="thesis",
+                                **{axis: 0.02})
+        assert st == 0, axis
+        assert fast == pytest.approx(2.0 * slow, rel=1e-12), axis

@@ -199,6 +199,17 @@ def test_linear_in_viscosity_and_homogeneous():
     assert c.fz == pytest.approx(2.0 * a.fz, rel=1e-6)
 
 
+@pytest.mark.parametrize("h0,tol", [(0.05, 0.03), (-0.4, 0.08)])
+def test_thesis_scheme_on_a_flattened_film_against_closed_form(h0, tol):
+    """Below HMIN the film is flat over the overlap: the thesis scheme, converged hard on a
+    40 x 40 grid, against the closed form of the flat disc in series with the spherical
+    annulus (its error here is a few per cent: coarser grids are worse, test above)."""
+    ex = squeeze_force(10., 10., h0, -1., 1., 0.1, 1., True)
+    got = solve_pair(h0=h0, grid=40, method="thesis", thesis_tol=1e-10, max_iter=200000)
+    assert got.status == 0
+    assert abs(got.fz / ex - 1.0) < tol
+
+
 def test_thesis_scheme_is_linear_in_viscosity():
     """The thesis's non-conservative scheme too: three times the viscosity, three times the
     pressure and every force component (its sliding terms included).  Converged hard: its
