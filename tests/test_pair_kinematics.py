@@ -3,16 +3,17 @@ through the serial contact pass and through the threaded one (the pairs between 
 blocks have a contact body of their own there, so both must be held to the same oracle).
 
 Each pair gets a random line of centres, overlap, velocities, spins and (for some) a carried
-shear force, in a cell with an affine strain rate. After one step with every velocity and spin
-held, each contact must carry
+shear force, in a cell with an affine strain rate. After one step (each velocity and spin
+component held or free at random), each contact must carry
     normal force  kn * overlap,
     shear force   s0 - ks * t * dt, capped at mu * kn * overlap,
 where t is the tangential part of the velocity of j's contact point relative to i's,
     vj - vi + L d - rj (wj x n) - ri (wi x n),
 L the velocity gradient of the cell's strain rates (simple shear at 2 ed12, the rate at which
 the periodic images slide; tests/test_invariants.py), and each sphere the resultant and
-moment of its contact's forces. Pairs just parted keep no force. Each sphere moves by
-(v + L x) dt and turns by w dt."""
+moment of its contact's forces. Pairs just parted keep no force. A free component takes
+the step's force or moment (v + F dt / m, no damping), a held one keeps its value, and each
+sphere moves by (v + L x) dt and turns by w dt."""
 import os
 import subprocess
 import sys
@@ -70,7 +71,9 @@ def scene(pairs, seed=11):
     sim.set_strain_rate(*RATES)
     sim.cycle(1)                       # builds the list; then the state to check from
     s, c = sim.scene.spheres, sim.scene.contacts
-    s.fixity[:] = 1
+    # each velocity and spin component held or free at random; a free one takes the step's
+    # force (no damping), a held one keeps its value
+    s.fixity[:] = rng.integers(0, 2, s.fixity.shape)
     s.velocity[:] = rng.normal(0.0, 2e-3, s.velocity.shape)
     s.angular_velocity[:] = rng.normal(0.0, 2e-3, s.angular_velocity.shape)
     first = np.asarray(c.first)
@@ -135,9 +138,13 @@ def errors(pairs):
     e11, e22, e33, e12 = sim.scene.cell.strain_rate
     gradient = np.array([[e11, 2.0 * e12, 0.0], [0.0, e22, 0.0], [0.0, 0.0, e33]])
     dt = sim.time_step()
+    held = s.fixity.astype(bool)
+    velocity = np.where(held[:, :3], s.velocity, s.velocity + force * dt / s.mass[:, None])
+    spin = np.where(held[:, 3:], s.angular_velocity,
+                    s.angular_velocity + moment * dt / s.inertia[:, None])
     start, turned = s.position.copy(), s.rotation.copy()
-    moved = (s.velocity + s.position @ gradient.T) * dt
-    spun = s.angular_velocity * dt
+    moved = (velocity + s.position @ gradient.T) * dt
+    spun = spin * dt
     sim.cycle(1)
     s, c = sim.scene.spheres, sim.scene.contacts
     threaded = sim._threaded
@@ -148,6 +155,7 @@ def errors(pairs):
     return {"normal": rel(c.normal_force, fn), "shear": rel(c.shear_force, shear),
             "force": rel(s.force, force), "moment": rel(s.moment, moment),
             "moved": rel(s.position - start, moved), "turned": rel(s.rotation - turned, spun),
+            "velocity": rel(s.velocity, velocity), "spin": rel(s.angular_velocity, spin),
             "sliding_wrong": int((c.sliding.astype(bool) != sliding).sum()),
             "sliding": int(sliding.sum()), "cross": cross,
             "threads": numba.get_num_threads()}
@@ -157,7 +165,7 @@ def check(e, cross):
     # (the contacts see the positions before the step moves them: only rounding differs)
     for what in ("normal", "shear", "force", "moment"):
         assert e[what] < 1e-9, (what, e)
-    for what in ("moved", "turned"):       # (a difference of positions: rounding of x)
+    for what in ("moved", "turned", "velocity", "spin"):   # (positions: rounding of x)
         assert e[what] < 1e-7, (what, e)
     assert e["sliding_wrong"] == 0 and e["sliding"] > 10, e
     if cross:

@@ -93,3 +93,17 @@ def test_lateral_servo_moves_both_lateral_rates_alike(packed):
         rates = sim.scene.cell.strain_rate
         assert rates[0] != 0.0 and rates[0] == rates[1], rates
         assert rates[2] == -5e-3
+
+
+def test_lateral_servo_adds_one_correction_to_unequal_rates(packed):
+    """Started from unequal lateral rates, the S1MS2 servo adds the same correction to each
+    (mode 0 integrates the error into both): their difference stays what GRID made it."""
+    sim = copy.deepcopy(packed)
+    sim.set_servo_gain(1e-9, 2e-2)
+    sim.set_strain_rate(1e-3, -1e-3, -5e-3, 0.0)
+    sim.cycle(3, {"S1MS2": -8e5})           # (few steps: no rate reaches edmax yet)
+    ed11, ed22, ed33 = sim.scene.cell.strain_rate[:3]
+    assert ed11 != 1e-3, "the servo made no correction"
+    assert max(abs(ed11), abs(ed22)) < 2e-2
+    assert ed11 - ed22 == pytest.approx(2e-3, rel=1e-9)
+    assert ed33 == -5e-3
