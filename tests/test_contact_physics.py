@@ -105,3 +105,20 @@ def test_a_lone_pair_is_unbalanced_by_exactly_its_contact_force():
     c = sim.scene.contacts
     assert abs(c.shear_force[0, 0]) > 0.0 and abs(c.shear_force[0, 1]) > 0.0
     assert sim.measure()["unbalanced_force"] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_kinetic_energy_is_translation_plus_rotation():
+    """PRint Info's and the history's kinetic energy: sum of m v^2 / 2 + I w^2 / 2, each
+    component counted once (free spheres, no contact)."""
+    sim = Simulation([50.0, 50.0, 50.0], 3, 0)
+    material(sim, 1e6, 1e6, 0.4, 1.0)
+    for x in (10.0, 20.0, 30.0):
+        sim.create(x, 25.0, 25.0, 1, 1)
+    s = sim.scene.spheres
+    s.velocity[:] = [[3.0, 0.0, 0.0], [0.0, -2.0, 0.5], [1.0, 1.0, 1.0]]
+    s.angular_velocity[:] = [[0.0, 0.0, 4.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]
+    want = 0.5 * (s.mass * (s.velocity ** 2).sum(1)).sum() + \
+        0.5 * (s.inertia * (s.angular_velocity ** 2).sum(1)).sum()
+    sim.set_time_step_fraction(1e-6)
+    sim.cycle(1)        # (so that the contact arrays are readable; no force acts)
+    assert sim.measure()["kinetic_energy"] == pytest.approx(want, rel=1e-6)
