@@ -7,6 +7,8 @@ overlap: TRUBAL applies the shear force at the lever arm R (eq. C.4), while the 
 R1 + R2 - overlap apart, which leaves a residual of order overlap / R of the angular impulse
 the spheres exchange. The same collision with the pair given in either order must give the
 same spins, exchanged."""
+import math
+
 import numpy as np
 import pytest
 
@@ -133,3 +135,25 @@ def test_spheres_that_start_far_apart_still_meet(axis):
     s.velocity[0, axis], s.velocity[1, axis] = 2.0, -2.0
     assert run_until_apart(sim, chunk=10, limit=20000), "the spheres passed through each other"
     assert s.velocity[1, axis] - s.velocity[0, axis] == pytest.approx(4.0, rel=1e-2)
+
+
+def test_mass_damping_decays_a_free_sphere_exponentially():
+    """Mass-proportional damping alone on a free sphere: the part alone takes the whole
+    fraction, alpha = 2 xi (2 pi freq), and every velocity and spin component decays as
+    exp(-alpha t), to the scheme's second order in alpha dt."""
+    sim = Simulation([100.0] * 3, 1, 0)
+    material(sim, 1e8, 1e8, 0.5, 1.0, 1000.0)
+    sim.create(50.0, 50.0, 50.0, 1, 1)
+    xi, freq = 0.3, 2.0
+    sim.set_damping(xi, freq, 0, 1)          # the stiffness part off
+    sim.set_time_step_fraction(0.05)
+    s = sim.scene.spheres
+    v0 = np.array([1e-3, -2e-3, 3e-3])
+    w0 = np.array([4e-3, 5e-3, -6e-3])
+    s.velocity[0], s.angular_velocity[0] = v0, w0
+    steps = 400
+    sim.cycle(steps)
+    decay = math.exp(-2.0 * xi * 2.0 * math.pi * freq * steps * sim.time_step())
+    assert 0.2 < decay < 0.9, decay          # (enough decay to see, not all of it)
+    np.testing.assert_allclose(s.velocity[0], v0 * decay, rtol=1e-4)
+    np.testing.assert_allclose(s.angular_velocity[0], w0 * decay, rtol=1e-4)
