@@ -112,11 +112,11 @@ def _worker_init():
 
 
 def compact(n, seed):
-    """The compacted sample of the thesis's compaction deck for (n, seed); its wall time."""
+    """The compacted sample of the thesis's compaction deck for (n, seed)."""
     folder = OUT / "samples" / f"n{n}-s{seed}"
     sav = folder / "compacted.sav"
     if sav.exists():
-        return str(sav), None
+        return str(sav)
     from trubal.batch import run_deck
     from trubal.session import Options
     if folder.exists():
@@ -129,7 +129,7 @@ def compact(n, seed):
     if code:
         raise RuntimeError(f"compaction n={n} seed={seed} failed:\n{log.getvalue()[-2000:]}")
     (folder / "wall_s").write_text(f"{time.perf_counter() - t0:.3f}\n")
-    return str(sav), time.perf_counter() - t0
+    return str(sav)
 
 
 _WARM = set()     # the effects this worker process has compiled (or loaded) kernels for
@@ -259,18 +259,14 @@ def paired(s, base):
     a = {r["seed"]: r for r in results_of(s)}
     b = {r["seed"]: r for r in results_of(base)}
     common = sorted(set(a) & set(b))
+    alone, wall, _ = unpaired(s)
     out = {}
     for key, _, _ in OUTCOMES:
-        x = np.array([a[k][key] for k in common])
-        y = np.array([b[k][key] for k in common])
-        d = x - y
+        d = np.array([a[k][key] - b[k][key] for k in common])
         n = len(d)
         out[key] = (float(d.mean()) if n else math.nan,
                     float(d.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan,
-                    float(np.std([r[key] for r in a.values()], ddof=1)) if len(a) > 1
-                    else math.nan,
-                    float(np.mean([r[key] for r in a.values()])) if a else math.nan)
-    wall = float(np.mean([r["wall_s"] for r in a.values()])) if a else math.nan
+                    alone[key][2], alone[key][0])
     return out, wall, len(common)
 
 
@@ -384,16 +380,20 @@ def report():
     _write_section("\n".join(lines) + "\n")
 
 
-MEAN_DIAMETER = 2.0 * (100 * 15.0 + 200 * 10.0) / 300      # the thesis's sample
-DENSITY = 1000.0
+# the thesis's sample: 100 spheres of radius 15 and 200 of radius 10, density 1000
+SAMPLE_RADII = np.repeat([15.0, 10.0], [100, 200])
+SAMPLE_MASSES = 1000.0 * 4.0 / 3.0 * np.pi * SAMPLE_RADII ** 3
 
 
 def inertial_of(s):
-    """The inertial number of setting s over its runs: axial rate x mean diameter x
-    sqrt(density / mean pressure at the end) (the lateral rates are small beside the axial)."""
+    """The inertial number (trubal.engine.measure.inertial_number, as PRint Info gives it) of
+    setting s's axial rate on the thesis's sample at the runs' mean pressure at the end (the
+    lateral rates are small beside the axial)."""
+    from trubal.engine.measure import inertial_number
     rs = results_of(s)
     p = float(np.mean([r["residual_mean_stress"] for r in rs])) if rs else math.nan
-    return s["rate"] * MEAN_DIAMETER * math.sqrt(DENSITY / p)
+    return inertial_number(np.array([0.0, 0.0, -s["rate"], 0.0]), SAMPLE_RADII,
+                           SAMPLE_MASSES, -p * np.eye(3))[0]
 
 
 def quasi_static_limit(target=0.01):
@@ -512,15 +512,14 @@ def _fluid_rows(ref_mean, table):
         d, wall, n = paired(s, base)
         if base is finest:
             table[(FLUID, label.split(" - ")[0])] = (d, wall, s)
-        elif label.startswith("the fluid"):
-            out_wall = paired(finest, THESIS)[1]
         cells = [_cell(k, d[k][0], d[k][1], ref_mean[k], 5) for k, _, _ in OUTCOMES]
         out.append(f"| {label} | {n} | {wall:.1f} | " + " | ".join(cells) + " |")
     for label, (s, base) in WET_CHECKS.items():
         d, wall, n = paired(s, base)
         cells = [_cell(k, d[k][0], d[k][1], ref_mean[k], 5) for k, _, _ in OUTCOMES]
         out.append(f"| {label} | {n} | {wall:.1f} | " + " | ".join(cells) + " |")
-    out.append(f"\nThe direct method on a 10 x 10 grid took {out_wall:.0f} s a run.  The last "
+    out.append(f"\nThe direct method on a 10 x 10 grid took {unpaired(finest)[1]:.0f} s a run.  "
+               "The last "
                "two rows are the wet test's own reference (the dry reference's time step and "
                "rate, with the fluid) against the dry one, and its time step halved at the "
                "thesis's rate.\n")

@@ -93,6 +93,12 @@ def scene(pairs, seed=11):
     return sim
 
 
+def velocity_gradient(sim):
+    """L of the cell's strain rates: simple shear at 2 ed12."""
+    e11, e22, e33, e12 = sim.scene.cell.strain_rate
+    return np.array([[e11, 2.0 * e12, 0.0], [0.0, e22, 0.0], [0.0, 0.0, e33]])
+
+
 def expected(sim):
     """Forces, resultants and moments after one step, from the state before it."""
     s, c = sim.scene.spheres, sim.scene.contacts
@@ -103,8 +109,7 @@ def expected(sim):
     ri, rj = s.radius[i], s.radius[j]
     overlap = ri + rj - dist
     touching = overlap > 0.0
-    e11, e22, e33, e12 = sim.scene.cell.strain_rate
-    gradient = np.array([[e11, 2.0 * e12, 0.0], [0.0, e22, 0.0], [0.0, 0.0, e33]])
+    gradient = velocity_gradient(sim)
     v = (s.velocity[j] - s.velocity[i] + d @ gradient.T
          - rj[:, None] * np.cross(s.angular_velocity[j], n)
          - ri[:, None] * np.cross(s.angular_velocity[i], n))
@@ -135,8 +140,7 @@ def errors(pairs):
     # held spheres move with their velocity plus the cell's affine field, and turn with
     # their spin (none of these centres is near a face, so nothing folds)
     s = sim.scene.spheres
-    e11, e22, e33, e12 = sim.scene.cell.strain_rate
-    gradient = np.array([[e11, 2.0 * e12, 0.0], [0.0, e22, 0.0], [0.0, 0.0, e33]])
+    gradient = velocity_gradient(sim)
     dt = sim.time_step()
     held = s.fixity.astype(bool)
     velocity = np.where(held[:, :3], s.velocity, s.velocity + force * dt / s.mass[:, None])
