@@ -54,7 +54,7 @@ def small_deck(compaction=900, damping=True, log=False, servo=True):
              "gen 10 2 1", "gen 25 1 1", "no 1e8 1 1", "sh 1e8 1 1", "fric 0.3 1 1",
              "dens 1000 1", "dens 1000 2"]
     if damping:
-        lines.append("damp .5 .25 0 0")
+        lines.append("damp .5 .25 0 0 dashpot implicit")
     lines += ["frac 0.1", "grid -0.1 -0.1 -0.1 0 0 0", f"c {compaction}"]
     if servo:
         lines += ["grid 0 0 0 0 0 0", "gain 2e-8 1e-2"]

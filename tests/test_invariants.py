@@ -49,7 +49,8 @@ def test_energy_falls_with_friction_and_damping():
     sim = random_assembly(mu=0.3)
     s = sim.scene.spheres
     s.velocity[:] = np.random.default_rng(1).normal(0.0, 0.05, s.velocity.shape)
-    sim.set_damping(0.3, 0.5, 0, 0)
+    # (implicit: this packing's small spheres are past the explicit dashpots' limit)
+    sim.set_damping(0.3, 0.5, 0, 0, "implicit")
     e0 = sum(total_energy(sim))
     sim.cycle(500)
     assert sum(total_energy(sim)) < 0.8 * e0

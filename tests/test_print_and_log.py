@@ -61,7 +61,7 @@ def test_print_after_a_setting_that_asks_for_a_rebuild_still_counts_contacts(tmp
     out = io.StringIO()
     assert run_deck(str(p), options=Options(workdir=str(tmp_path)), out=out,
                     err=io.StringIO()) == 0
-    infos = [ln for ln in out.getvalue().splitlines() if "coordination" in ln]
+    infos = [ln for ln in out.getvalue().splitlines() if ln.lstrip().startswith("spheres ") and " contacts " in ln]
     assert len(infos) == 2 and infos[0] == infos[1] and " contacts 0 " not in infos[1]
 
 

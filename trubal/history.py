@@ -12,8 +12,9 @@ from .outfile import OutputFile
 
 COLUMNS = ["cycle", "time", "s11", "s22", "s33", "s12", "s23", "s31", "mean_stress", "deviator",
            "e11", "e22", "e33", "volumetric_strain", "shear_strain", "porosity", "coordination",
-           "sliding_fraction", "constraint_ratio", "kinetic_energy", "unbalanced_force",
-           "contacts", "ed11", "ed22", "ed33", "source"]
+           "coordination_mechanical", "coordination_loaded", "rattlers", "sliding_fraction",
+           "constraint_ratio", "kinetic_energy", "unbalanced_force", "contacts", "ed11", "ed22",
+           "ed33", "source"]
 
 
 class History:

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .engine.measure import QUASI_STATIC_INERTIAL
+from .engine.dashpots import NAMES as DASHPOT_NAMES
+from .engine.measure import LOADED_FRACTION, QUASI_STATIC_INERTIAL
 from .engine.periodic import branch_vector
 
 
@@ -40,6 +41,9 @@ def info(sim, m) -> str:
            if np.isfinite(dt) else "undefined (no spheres or stiffness yet)"),
         f"  spheres {m['spheres']} (limit {sc.max_spheres})   contacts {m['contacts']}   "
         f"coordination {m['coordination']:.4f}   sliding fraction {m['sliding_fraction']:.4f}",
+        f"  coordination without {m['rattlers']} rattlers {m['coordination_mechanical']:.4f}   "
+        f"of contacts above {LOADED_FRACTION:g} of the mean force "
+        f"{m['coordination_loaded']:.4f}",
         f"  porosity {m['porosity']:.5f}   constraint ratio {m['constraint_ratio']:.4f}   "
         f"kinetic energy {m['kinetic_energy']:.5e}   unbalanced force ratio "
         f"{m['unbalanced_force']:.4e}",
@@ -48,7 +52,9 @@ def info(sim, m) -> str:
         f"{sc.servo.mode}   damping " + (
             f"{sc.damping.critical_fraction:g} at {sc.damping.frequency:g} (mass "
             f"{'off' if sc.damping.mass_off else 'on'}, stiffness "
-            f"{'off' if sc.damping.stiffness_off else 'on'})"
+            f"{'off' if sc.damping.stiffness_off else 'on'}"
+            + (f", {DASHPOT_NAMES[sc.damping.dashpot]} dashpots"
+               if sc.damping.stiffness_coefficient else "") + ")"
             if sc.damping.mass_coefficient or sc.damping.stiffness_coefficient else "none"),
     ]
     lub = sc.lubrication

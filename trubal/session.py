@@ -269,8 +269,16 @@ class Session:
         self.sim.set_friction(c.args["amu"], c.args["isurf"], c.args["jsurf"])
 
     def do_damping(self, c):
+        from .engine.dashpots import VARIANTS
         a = c.args
-        self.sim.set_damping(a["frac"], a["freq"], a["imass"], a["istiff"])
+        dashpot = c.keywords.get("DASHPOT")
+        if dashpot is not None:
+            dashpot = str(dashpot).lower()
+            if dashpot not in VARIANTS:
+                raise SessionError(f"DAmping DASHPOT must be one of {', '.join(VARIANTS)} "
+                                   f"(got '{shown(c.keywords['DASHPOT'])}')",
+                                   "e.g. damp .5 .25 0 0 dashpot ball")
+        self.sim.set_damping(a["frac"], a["freq"], a["imass"], a["istiff"], dashpot)
 
     def do_fraction(self, c):
         self.sim.set_time_step_fraction(c.args["f"])
@@ -826,6 +834,14 @@ def _range_message(e: OutOfRange):
                 f"of the number format; with this radius the density must lie between "
                 f"{lo:.3g} and {hi:.3g}",
                 "choose length and mass units in which the radius and the density are nearer 1")
+    if q == "explicit_dashpot":
+        return (f"DAmping DASHPOT {c['variant']} is unstable at this time step: its explicit "
+                f"dashpots load the lightest pair with {v:.3g} (beta k dt (1/m + 1/m), x 3.5 "
+                f"for a shear dashpot), above the {hi:g} that dense packings carry without "
+                f"pumping energy with these dashpots (help DAmping)",
+                f"give FRAction {c['largest_fraction']:.3g} or less (now {c['fraction']:g}), "
+                + ("or DASHPOT implicit, which has no such limit" if c["variant"] == "normal"
+                   else "or DASHPOT normal (the default) or implicit"))
     if q == "spheres":
         gib = 2.0 ** 30
         return (f"{v} spheres would need about {v * c['per_sphere'] / gib:.3g} GiB, more "

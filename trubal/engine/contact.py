@@ -25,6 +25,7 @@ import numba as nb
 import numpy as np
 
 from .contact_hertz import hertz_stiffness
+from .dashpots import IMPLICIT, dashpot_force
 from .periodic import branch_vector
 
 
@@ -38,8 +39,8 @@ from .periodic import branch_vector
 # the two together; tests/test_threads.py checks that they give the same bits.
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
-                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
-                 count_prev, lengths, shear_step, strain_rate, dt, hertz):
+                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                 dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt, hertz):
     """The contact of listed pair p for one step: updates its carried shear force, normal
     force and sliding flag, and returns (state, force on j (3), n x tangential force (3),
     branch vector (3), overlap / smaller radius) with state 0 apart, 1 sticking, 2 sliding."""
@@ -113,6 +114,7 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
             sx *= f
             sy *= f
             sz *= f
+    ox, oy, oz = sx, sy, sz
     sx -= ks * tx * dt
     sy -= ks * ty * dt
     sz -= ks * tz * dt
@@ -128,6 +130,7 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
     shear_force[p, 0] = sx
     shear_force[p, 1] = sy
     shear_force[p, 2] = sz
+    fn_old = normal_force[p]
     normal_force[p] = fn
     sliding[p] = state - 1
     # total force on j
@@ -135,14 +138,14 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
     fy = fn * ny + sy
     fz = fn * nz + sz
     if beta > 0.0:
-        share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
-        cn = beta * kn
-        cn = cn * vn / (1.0 + cn * share)
-        cs = beta * ks
-        cs = cs / (1.0 + 3.5 * cs * share)
-        fx -= cn * nx + cs * tx
-        fy -= cn * ny + cs * ty
-        fz -= cn * nz + cs * tz
+        share = 0.0
+        if dashpot_mode == IMPLICIT:
+            share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
+        cn, gx, gy, gz = dashpot_force(dashpot_mode, beta, kn, ks, vn, tx, ty, tz, share,
+                                       state == 2, fn - fn_old, sx - ox, sy - oy, sz - oz, dt)
+        fx -= cn * nx + gx
+        fy -= cn * ny + gy
+        fz -= cn * nz + gz
     # the tangential part turns both spheres: each moment is -r (n x Ft)
     fdn = fx * nx + fy * ny + fz * nz
     ftx = fx - fdn * nx
@@ -186,7 +189,7 @@ def _reduce_stress(chunk_sums, stress_sum):
 @nb.njit(cache=True, error_model="numpy")
 def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
           shear_force, normal_force, sliding,
-          kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+          kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
           lengths, shear_step, strain_rate, dt,
           force, moment, chunk_sums, cross_slot, cross, hertz):
     """The serial pass over pairs p_lo..p_hi (whole rows of the list).  A pair whose second
@@ -317,6 +320,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
                     sx *= f
                     sy *= f
                     sz *= f
+            ox, oy, oz = sx, sy, sz
             sx -= ks * tx * dt
             sy -= ks * ty * dt
             sz -= ks * tz * dt
@@ -333,6 +337,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
             shear_force[p, 0] = sx
             shear_force[p, 1] = sy
             shear_force[p, 2] = sz
+            fn_old = normal_force[p]
             normal_force[p] = fn
             sliding[p] = slide
             n_contacts += 1
@@ -344,14 +349,16 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
             fy = fn * ny + sy
             fz = fn * nz + sz
             if beta > 0.0:
-                share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
-                cn = beta * kn
-                cn = cn * vn / (1.0 + cn * share)
-                cs = beta * ks
-                cs = cs / (1.0 + 3.5 * cs * share)
-                fx -= cn * nx + cs * tx
-                fy -= cn * ny + cs * ty
-                fz -= cn * nz + cs * tz
+                share = 0.0
+                if dashpot_mode == IMPLICIT:
+                    share = (max(count_prev[i], 1) / mass[i]
+                             + max(count_prev[j], 1) / mass[j]) * dt
+                cn, gx, gy, gz = dashpot_force(dashpot_mode, beta, kn, ks, vn, tx, ty, tz,
+                                               share, slide == 1, fn - fn_old, sx - ox,
+                                               sy - oy, sz - oz, dt)
+                fx -= cn * nx + gx
+                fy -= cn * ny + gy
+                fz -= cn * nz + gz
                 count_next[i] += 1
                 count_next[j] += 1
             force[j, 0] += fx
@@ -395,7 +402,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
 @nb.njit(cache=True, error_model="numpy")
 def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
                  shear_force, normal_force, sliding,
-                 kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+                 kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
                  lengths, shear_step, strain_rate, dt,
                  force, moment, stress_sum, hertz=None):
     """Accumulate contact forces and moments for one step, on one thread.  ``hertz``: None
@@ -405,7 +412,8 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
     n = pos.shape[0]
     chunk_sums = np.zeros(((n + CHUNK - 1) // CHUNK, N_STRESS))
     result = _rows(0, first.shape[0], n, pos, vel, angvel, radius, surface_type, first, second,
-                   shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
+                   shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                   dashpot_mode, mass,
                    count_prev, count_next, lengths, shear_step, strain_rate, dt, force, moment,
                    chunk_sums, np.zeros(0, np.int64), np.zeros((0, N_CROSS)), hertz)
     _reduce_stress(chunk_sums, stress_sum)
@@ -473,8 +481,8 @@ def cross_slots(bounds, start, first, second):
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
 def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
                    first, second, shear_force, normal_force, sliding, kn_table, ks_table,
-                   mu_table, beta, mass, count_prev, lengths, shear_step, strain_rate, dt,
-                   hertz):
+                   mu_table, beta, dashpot_mode, mass, count_prev, lengths, shear_step,
+                   strain_rate, dt, hertz):
     """Phase 1, block b's share: the pairs reaching into a later block, computed once and
     kept in ``cross`` for both of their spheres (shared out evenly among the blocks: they all
     belong to the earlier ones)."""
@@ -484,7 +492,7 @@ def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surf
         p = np.uint64(cross_pairs[q])
         state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
             p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
-            normal_force, sliding, kn_table, ks_table, mu_table, beta, mass,
+            normal_force, sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass,
             count_prev, lengths, shear_step, strain_rate, dt, hertz)
         cross[q, 0] = fx
         cross[q, 1] = fy
@@ -503,7 +511,7 @@ def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surf
 def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
                pos, vel, angvel, radius, surface_type, first, second,
                shear_force, normal_force, sliding,
-               kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
+               kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
                lengths, shear_step, strain_rate, dt, force, moment, chunk_sums, block_stats,
                hertz):
     """Phase 2, block b: its spheres' shares of the pairs between blocks first (after phase 1
@@ -538,8 +546,8 @@ def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
                 count_next[k] += 1
     n_c, n_s, worst = _rows(own, start[hi], hi, pos, vel, angvel, radius, surface_type,
                             first, second, shear_force, normal_force, sliding, kn_table,
-                            ks_table, mu_table, beta, mass, count_prev, count_next, lengths,
-                            shear_step, strain_rate, dt, force, moment, chunk_sums,
+                            ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
+                            lengths, shear_step, strain_rate, dt, force, moment, chunk_sums,
                             cross_slot, cross, hertz)
     block_stats[b, 0] = n_c
     block_stats[b, 1] = n_s
@@ -563,8 +571,8 @@ def block_totals(block_stats):
 def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross,
                         pos, vel, angvel, radius, surface_type, first, second,
                         shear_force, normal_force, sliding,
-                        kn_table, ks_table, mu_table, beta, mass, count_prev, count_next,
-                        lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
+                        kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev,
+                        count_next, lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                         chunk_sums, block_stats, hertz=None):
     """contact_pass over the blocks ``bounds`` (block_bounds) in parallel, with its bits; it
     sets force and moment (contact_pass adds to them).
@@ -575,12 +583,13 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
     for b in nb.prange(blocks):
         cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
                        first, second, shear_force, normal_force, sliding, kn_table, ks_table,
-                       mu_table, beta, mass, count_prev, lengths, shear_step, strain_rate, dt,
-                       hertz)
+                       mu_table, beta, dashpot_mode, mass, count_prev, lengths, shear_step,
+                       strain_rate, dt, hertz)
     for b in nb.prange(blocks):
         block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
                    pos, vel, angvel, radius, surface_type, first, second, shear_force,
-                   normal_force, sliding, kn_table, ks_table, mu_table, beta, mass, count_prev,
+                   normal_force, sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass,
+                   count_prev,
                    count_next, lengths, shear_step, strain_rate, dt, force, moment, chunk_sums,
                    block_stats, hertz)
     _reduce_stress(chunk_sums, stress_sum)

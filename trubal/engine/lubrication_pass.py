@@ -338,7 +338,7 @@ def _contact_cost(method):
 @nb.njit(cache=True, parallel=True)
 def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, second,
                             shear_force, normal_force, sliding, kn_table, ks_table, mu_table,
-                            beta, mass, count_prev, count_next, lengths, shear_step,
+                            beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
                             strain_rate, dt, force, moment, stress_sum, hertz,
                             eta, method, grid, params, work, lanes, fz_out, st_out, geo,
                             result):
@@ -360,7 +360,8 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
         if lane == 0:
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, first, second, shear_force,
-                normal_force, sliding, kn_table, ks_table, mu_table, beta, mass, count_prev,
+                normal_force, sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass,
+                count_prev,
                 count_next, lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                 hertz)
             result[0] = n_c

@@ -57,3 +57,55 @@ def inertial_number(strain_rate, radius, mass, stress):
 # the inertial number above which the thesis's triaxial test's peak deviator moves with the
 # loading rate by more than 1% (docs/accuracy.md, "The whole test": bench/whole_test.py)
 QUASI_STATIC_INERTIAL = 6e-4
+
+
+# a contact counts as load-bearing when its normal force exceeds this fraction of the mean
+# normal force (the "loaded" coordination; docs/history.md)
+LOADED_FRACTION = 0.05
+
+
+@nb.njit(cache=True)
+def coordination_measures(first, second, normal_force, n, loaded_fraction):
+    """Two more coordination numbers beside 2 C / N, from the pairs in contact (normal force
+    > 0): (mechanical, loaded, rattlers).  Mechanical: spheres with fewer than two contacts
+    (rattlers) removed, again and again until none is left with fewer, then 2 C' / N' over
+    what remains (0 when nothing remains).  Loaded: 2 C_f / N with C_f the contacts whose
+    normal force exceeds ``loaded_fraction`` of the mean normal force."""
+    degree = np.zeros(n, np.int64)
+    total = 0.0
+    n_c = 0
+    for p in range(normal_force.shape[0]):
+        if normal_force[p] > 0.0:
+            degree[first[p]] += 1
+            degree[second[p]] += 1
+            total += normal_force[p]
+            n_c += 1
+    if n_c == 0:
+        return 0.0, 0.0, n
+    threshold = loaded_fraction * total / n_c
+    loaded = 0
+    for p in range(normal_force.shape[0]):
+        if normal_force[p] > threshold:
+            loaded += 1
+    removed = np.zeros(n, np.bool_)
+    contacts = n_c
+    changed = True
+    while changed:
+        changed = False
+        for i in range(n):
+            if not removed[i] and degree[i] < 2:
+                removed[i] = True
+                changed = True
+        if changed:
+            # drop the contacts that touch a sphere just removed, once each
+            contacts = 0
+            for i in range(n):
+                degree[i] = 0
+            for p in range(normal_force.shape[0]):
+                if normal_force[p] > 0.0 and not removed[first[p]] and not removed[second[p]]:
+                    degree[first[p]] += 1
+                    degree[second[p]] += 1
+                    contacts += 1
+    kept = n - int(np.sum(removed))
+    mechanical = 2.0 * contacts / kept if kept > 0 else 0.0
+    return mechanical, 2.0 * loaded / n, n - kept

@@ -16,8 +16,12 @@ import numpy as np
 from . import neighbors
 from . import walls as wall_logic
 from .cycle_prep import save_state, scene_summary
+from .dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
+from .dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
+from .dashpots import explicit_dashpot_load
 from .generate import place_spheres
-from .measure import contact_statistics, inertial_number, solid_volume
+from .measure import (LOADED_FRACTION, contact_statistics, coordination_measures,
+                      inertial_number, solid_volume)
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Scene)
 from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN, N_SERVO,
@@ -148,6 +152,8 @@ RANGE_QUANTITIES = (
     "density",          # a density that would (context: radius, size_type)
     "spheres",          # spheres in the scene, above what memory can hold (context: bytes)
     "box_request",      # nbox
+    "explicit_dashpot", # an explicit dashpot's load on the lightest pair (dashpots.py;
+                        # context: variant, fraction, largest_fraction)
 )
 # Cell widths: the volume (a product of three) and every width stay finite, normal numbers.
 WIDTH_RANGE = (1e-100, 1e100)
@@ -237,7 +243,7 @@ class _Plan:
     __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "pair_laws", "hertz_on",
                  "held", "gravity", "lubrication", "hertz", "sorting", "scalars", "skin", "reach",
                  "fixity", "walls", "has_fixity", "step_per_mass", "threaded", "alpha", "beta",
-                 "stats", "args", "entry", "synced", "has_zero", "watch")
+                 "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch")
 
     def __init__(self):
         self.at = None
@@ -376,7 +382,9 @@ class Simulation:
             raise EngineError(f"friction coefficient must be finite and not negative (got {mu:g})")
         self._pair_table(self.scene.materials.friction, mu, a, b)
 
-    def set_damping(self, fraction, frequency, mass_off, stiffness_off):
+    def set_damping(self, fraction, frequency, mass_off, stiffness_off, dashpot=None):
+        """Rayleigh damping; ``dashpot``: how the contact dashpots are written (a name of
+        dashpots.VARIANTS), None to keep the current one."""
         if not (math.isfinite(fraction) and fraction >= 0.0):
             raise EngineError(f"damping fraction must be finite and not negative (got {fraction:g})")
         if not (math.isfinite(frequency) and frequency >= 0.0):
@@ -384,7 +392,12 @@ class Simulation:
         for name, v in (("imass", mass_off), ("istiff", stiffness_off)):
             if v not in (0, 1):
                 raise EngineError(f"{name} must be 0 (on) or 1 (off) (got {v:g})")
+        if dashpot is not None and dashpot not in DASHPOT_VARIANTS:
+            raise EngineError(f"no dashpot variant {dashpot!r} (one of "
+                              f"{', '.join(DASHPOT_VARIANTS)})")
         d = self.scene.damping
+        if dashpot is not None:
+            d.dashpot = DASHPOT_VARIANTS[dashpot]
         d.critical_fraction, d.frequency = float(fraction), float(frequency)
         d.mass_off, d.stiffness_off = int(mass_off), int(stiffness_off)
 
@@ -1191,7 +1204,27 @@ class Simulation:
             raise EngineError(f"the strain rates would change the cell by {worst:.3g} of its size "
                               f"in one step (time step {dt:.4g}); keep |rate| x dt below 0.05 "
                               f"(GRID, or edmax of GAIN under servo)")
+        self._check_dashpots(dt)
         return dt, summary, packed[1]
+
+    def _check_dashpots(self, dt):
+        """Refuse explicit dashpots stiffer than the time step can carry (dashpots.py)."""
+        sc = self.scene
+        d = sc.damping
+        beta = d.stiffness_coefficient
+        if beta <= 0.0 or d.dashpot == IMPLICIT_DASHPOT:
+            return
+        s, mat = sc.spheres, sc.materials
+        present = np.unique(s.surface_type)
+        kn = float(mat.normal_stiffness[np.ix_(present, present)].max())
+        ks = float(mat.shear_stiffness[np.ix_(present, present)].max())
+        load = explicit_dashpot_load(d.dashpot, beta, kn, ks, dt, float(s.mass.min()))
+        limit = EXPLICIT_DASHPOT_LIMITS[d.dashpot]
+        if load > limit:
+            raise OutOfRange("explicit_dashpot", load, high=limit,
+                             variant=DASHPOT_NAMES[d.dashpot],
+                             fraction=sc.time_step_fraction,
+                             largest_fraction=sc.time_step_fraction * limit / load)
 
     def _plan_run(self, targets):
         """Check the scene and gather what the step loop takes besides the state (_Plan)."""
@@ -1230,6 +1263,7 @@ class Simulation:
         plan.sorting = s.count >= SORT_FROM
         plan.alpha = sc.damping.mass_coefficient
         plan.beta = sc.damping.stiffness_coefficient
+        plan.dashpot = sc.damping.dashpot
         self._refresh_plan(plan, full=True)
         return plan
 
@@ -1263,7 +1297,7 @@ class Simulation:
         cell, servo = sc.cell, sc.servo
         plan.numbers[:RUN_THREADS] = (
             plan.dt, servo.gain, servo.max_strain_rate, servo.mode, plan.alpha, plan.beta,
-            plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT)
+            plan.dashpot, plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT)
         plan.args = (
             plan.numbers, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
             s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity, s.force,
@@ -1451,6 +1485,11 @@ class Simulation:
         strain = cell.lengths / cell.reference_lengths - 1.0
         coord = 2.0 * n_c / n if n else 0.0
         slide = n_s / n_c if n_c else 0.0
+        if n and c.readable:
+            mechanical, loaded, rattlers = coordination_measures(
+                c.first, c.second, c.normal_force, n, LOADED_FRACTION)
+        else:
+            mechanical, loaded, rattlers = 0.0, 0.0, n
         return {
             "cycle": sc.cycle, "time": sc.time,
             "s11": st[0, 0], "s22": st[1, 1], "s33": st[2, 2],
@@ -1461,6 +1500,9 @@ class Simulation:
             "volumetric_strain": vol / float(np.prod(cell.reference_lengths)) - 1.0,
             "porosity": 1.0 - solid_volume(s.radius) / vol if n else 1.0,
             "coordination": coord,
+            "coordination_mechanical": mechanical,
+            "coordination_loaded": loaded,
+            "rattlers": rattlers,
             "sliding_fraction": slide,
             "constraint_ratio": coord / 3.0 * (2.0 - slide),
             "kinetic_energy": ke,

@@ -27,6 +27,7 @@ import zipfile
 
 import numpy as np
 
+from .dashpots import IMPLICIT as OLD_DASHPOT, VARIANTS as DASHPOT_VARIANTS
 from .state import (N_TYPES, TABLE, Cell, Contacts, Damping, Lubrication, Materials, Scene, Servo,
                     Spheres, Walls)
 
@@ -476,8 +477,8 @@ def _validate(a: dict, meta: dict, n: int):
     for f in ("on", "servo"):
         if f in w and type(w[f]) is not bool:
             raise _Invalid(f"the metadata's walls.{f} is {_shown(w[f])} (true or false)")
-    # settings
-    # settings (a field a file lacks takes its default, as the state's own classes do)
+    # settings (a field a file lacks takes its default, as the state's own classes do, except
+    # the dashpot variant: a file without one was run with the implicit dashpots)
     for key, kind in (("damping", Damping), ("servo", Servo), ("lubrication", Lubrication)):
         if not isinstance(meta.get(key, {}), dict):
             raise _Invalid(f"the metadata's {key} is {_shown(meta[key])} (an object)")
@@ -486,6 +487,8 @@ def _validate(a: dict, meta: dict, n: int):
         _number(d, f, 0.0, what="a finite number >= 0", default=getattr(dd, f))
     for f in ("mass_off", "stiffness_off"):
         _number(d, f, 0, 1, whole=True, what="0 or 1", default=getattr(dd, f))
+    _number(d, "dashpot", 0, len(DASHPOT_VARIANTS) - 1, whole=True,
+            what=f"0 to {len(DASHPOT_VARIANTS) - 1}", default=OLD_DASHPOT)
     sv, ds = meta.get("servo", {}), Servo()
     _number(sv, "gain", what="a finite number", default=ds.gain)
     _number(sv, "max_strain_rate", 0.0, what="a finite number >= 0",
@@ -532,7 +535,8 @@ def _scene_from(a: dict, meta: dict) -> Scene:
                 a["cell.reference_lengths"])
     return Scene(cell=cell, max_spheres=int(meta["max_spheres"]),
                  box_request=int(meta["box_request"]), spheres=spheres, materials=materials,
-                 contacts=contacts, damping=Damping(**meta["damping"]),
+                 contacts=contacts,
+                 damping=Damping(**{"dashpot": OLD_DASHPOT, **meta["damping"]}),
                  servo=Servo(**meta["servo"]),
                  lubrication=Lubrication(**meta.get("lubrication", {})), walls=walls,
                  time_step_fraction=float(meta["time_step_fraction"]),

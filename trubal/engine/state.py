@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .dashpots import DEFAULT as DEFAULT_DASHPOT
+
 N_TYPES = 5          # size types and surface types run 1..5
 TABLE = N_TYPES + 1  # tables are indexed by type directly
 
@@ -130,6 +132,8 @@ class Damping:
     frequency: float = 0.0
     mass_off: int = 0
     stiffness_off: int = 0
+    # how the stiffness part's contact dashpots are written (dashpots.VARIANTS)
+    dashpot: int = DEFAULT_DASHPOT
 
     @property
     def _share(self) -> float:

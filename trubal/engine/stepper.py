@@ -49,12 +49,12 @@ N_STATS = 9
 # the servo's target values and which of them are active (0/1, in SERVO_NAMES' order), and
 # room for the step's stress sum (3 x 3).
 (RUN_DT, RUN_SERVO_GAIN, RUN_SERVO_MAX_RATE, RUN_SERVO_MODE, RUN_ALPHA, RUN_BETA,
- RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT) = range(11)
+ RUN_DASHPOT, RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT) = range(12)
 # numba's thread count for this call (set by the caller: read inside compiled code, numba's
 # own count would keep this loop out of the kernel cache); blocks run as one parallel loop
 # only when there is a thread for each (_run_blocks)
-RUN_THREADS = 11
-RUN_CELL = 12
+RUN_THREADS = 12
+RUN_CELL = 13
 RUN_STATS = RUN_CELL + 3
 RUN_SERVO_VALUES = RUN_STATS + N_STATS
 RUN_SERVO_ACTIVE = RUN_SERVO_VALUES + N_SERVO
@@ -67,8 +67,8 @@ def _run_settings(numbers):
     """The run's settings (RUN_* above), flags as booleans."""
     return (numbers[RUN_DT], numbers[RUN_SERVO_GAIN], numbers[RUN_SERVO_MAX_RATE],
             int(numbers[RUN_SERVO_MODE]), numbers[RUN_ALPHA], numbers[RUN_BETA],
-            numbers[RUN_HAS_FIXITY] != 0.0, numbers[RUN_PLANAR] != 0.0, numbers[RUN_SKIN],
-            numbers[RUN_REACH], numbers[RUN_OVERLAP_LIMIT])
+            int(numbers[RUN_DASHPOT]), numbers[RUN_HAS_FIXITY] != 0.0, numbers[RUN_PLANAR] != 0.0,
+            numbers[RUN_SKIN], numbers[RUN_REACH], numbers[RUN_OVERLAP_LIMIT])
 
 
 @nb.njit(cache=True)
@@ -153,8 +153,8 @@ def run_steps(max_steps, numbers,
     cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks and motion's
     scratch (motion.advance_blocks), motion then over the same blocks (the same bits as the
     serial passes for any number of blocks)."""
-    (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, has_fixity, planar, skin,
-     pair_reach, overlap_limit) = _run_settings(numbers)
+    (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
+     skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
     kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
     any_servo = False
@@ -208,7 +208,7 @@ def run_steps(max_steps, numbers,
             contact_and_pair_forces(
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                mass, count_prev, count_next,
+                dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz,
                 lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
                 lub_geo, contact_result)
@@ -219,7 +219,7 @@ def run_steps(max_steps, numbers,
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                mass, count_prev, count_next,
+                dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
         else:
             (t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross, t_chunks,
@@ -228,7 +228,7 @@ def run_steps(max_steps, numbers,
                 t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross,
                 pos, vel, angvel, radius, surface_type, first, second,
                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                mass, count_prev, count_next,
+                dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                 t_chunks, t_blocks, hertz)
         if beta > 0.0:
@@ -308,8 +308,8 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
     (bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross, chunk_sums,
      block_stats, moved) = threaded
     blocks = bounds.shape[0] - 1
-    (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, has_fixity, planar, skin,
-     pair_reach, overlap_limit) = _run_settings(numbers)
+    (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
+     skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
     kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
     n = pos.shape[0]
@@ -331,12 +331,12 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
             shear_step = cell_scalars[CELL_SHEAR_STEP]
             cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius,
                            surface_type, first, second, shear_force, normal_force, sliding,
-                           kn_table, ks_table, mu_table, beta, mass, count_prev, lengths,
-                           shear_step, strain_rate, dt, hertz)
+                           kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev,
+                           lengths, shear_step, strain_rate, dt, hertz)
             barrier(sync, blocks)
             block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross, pos, vel,
                        angvel, radius, surface_type, first, second, shear_force, normal_force,
-                       sliding, kn_table, ks_table, mu_table, beta, mass, count_prev,
+                       sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev,
                        count_next, lengths, shear_step, strain_rate, dt, force, moment,
                        chunk_sums, block_stats, hertz)
             if gravity is not None:      # a block's spheres have all their contacts now
