@@ -12,6 +12,8 @@ lubricated  bench/lubricated.py: triaxial-long.dat dry and with viscosity 1 by e
 whole-test  bench/whole_test.py: what each setting (time step, rate, damping, sample size,
             lubrication method) costs and gains on the whole triaxial result, against a
             converged reference; writes docs/accuracy.md's first section (resumes).
+damping     bench/damping_variants.py: the thesis's decks under each way of writing the
+            contact dashpots (DAmping DASHPOT), 3 seeds each (resumes).
 mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
             fast oracle tests (`python -m bench mutants --help`; not in CI).
 Results are printed and saved as CSV in bench/results/.
@@ -138,6 +140,9 @@ def main():
         from .lubricated import main as lubricated
         lubricated(sys.argv[2:])
         return
+    if sys.argv[1:2] == ["damping"]:
+        from .damping_variants import main as damping
+        raise SystemExit(damping(sys.argv[2:]))
     if sys.argv[1:2] == ["whole-test"]:
         from .whole_test import main as whole_test
         raise SystemExit(whole_test(sys.argv[2:]))
