@@ -12,6 +12,9 @@ lubricated  bench/lubricated.py: triaxial-long.dat dry and with viscosity 1 by e
 whole-test  bench/whole_test.py: what each setting (time step, rate, damping, sample size,
             lubrication method) costs and gains on the whole triaxial result, against a
             converged reference; writes docs/accuracy.md's first section (resumes).
+validate    bench/validate.py: trubal against YADE from the same start (the thesis's compaction
+            start, no damping), and a standalone stepper with switches for YADE's choices;
+            `--report` writes docs/validation.md (skipped with a message without yade).
 mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
             fast oracle tests (`python -m bench mutants --help`; not in CI).
 Results are printed and saved as CSV in bench/results/.
@@ -141,6 +144,9 @@ def main():
     if sys.argv[1:2] == ["whole-test"]:
         from .whole_test import main as whole_test
         raise SystemExit(whole_test(sys.argv[2:]))
+    if sys.argv[1:2] == ["validate"]:
+        from .validate import main as validate
+        raise SystemExit(validate(sys.argv[2:]))
     if sys.argv[1:2] == ["mutants"]:
         from .mutants import main as mutants
         mutants(sys.argv[2:])

@@ -173,3 +173,181 @@ def centre_difference(a, b, lengths):
     d = np.asarray(a) - np.asarray(b)
     d -= np.asarray(lengths) * np.round(d / np.asarray(lengths))
     return float(np.sqrt((d ** 2).sum(axis=1)).max())
+
+
+def first_cycle(counts):
+    """The first cycle (1-based) with a non-zero count, or None."""
+    k = np.flatnonzero(np.asarray(counts) > 0)
+    return int(k[0]) + 1 if k.size else None
+
+
+def compare(a, b, lo, hi):
+    """Largest relative differences of the mean stress and of the deviator of records a and
+    b over cycles lo..hi (1-based, inclusive).  The mean stress is taken relative to itself
+    (with a floor of 1% of its largest size in the window, for the cycles where it passes
+    near zero between the first collisions); the deviator relative to the mean stress."""
+    ma, da = mean_and_deviator(a["stress"][lo - 1:hi])
+    mb, db = mean_and_deviator(b["stress"][lo - 1:hi])
+    scale = np.maximum(np.abs(ma), 0.01 * np.abs(ma).max())
+    return float((np.abs(ma - mb) / scale).max()), float((np.abs(da - db) / scale).max())
+
+
+def cell_at(start, cycle):
+    """The cell's widths at a cycle (the strain rates are fixed)."""
+    return np.array(start["lengths"]) * (1.0 + np.array(start["strain_rate"])
+                                         * start["dt"]) ** cycle
+
+
+def yade_record(y):
+    """YADE's record in run_trubal's form (its stress from utils.getStress, taken before the
+    motion; contacts and sliding from its per-contact cycles, so some are missing later)."""
+    return {"stress": y["get_stress"], "centres": y["centres"]}
+
+
+def centres_table(a, b, start):
+    return {k: centre_difference(a["centres"][k], b["centres"][k], cell_at(start, int(k)))
+            for k in a["centres"] if k in b["centres"]}
+
+
+def thin(values, every=10, until=600):
+    """Every cycle up to ``until``, then every ``every``-th: the curves kept in the JSON."""
+    return [v for c, v in enumerate(values, 1) if c <= until or c % every == 0]
+
+
+def thin_cycles(n, every=10, until=600):
+    return [c for c in range(1, n + 1) if c <= until or c % every == 0]
+
+
+def run_all(cycles=CYCLES, seeds=SEEDS):
+    """Everything the tables need; returns the results dict (saved to RESULTS)."""
+    from . import reference_stepper as ref
+    have_yade = yade_command() is not None
+    if not have_yade:
+        print("yade is not installed (no `yade` on PATH, or $YADE): only trubal against the "
+              "reference stepper is run; install Debian's yade for the comparison")
+    res = {"cycles": cycles, "seeds": list(seeds), "yade": None, "pairs": {}, "curves": {},
+           "samples": [], "wall_s": {}}
+    sim = start_sample(seeds[0])
+    start = export_start(sim, cycles)
+    res["dt"] = start["dt"]
+    tr = run_trubal(sim, cycles)
+    res["wall_s"]["trubal"] = tr["wall_s"]
+    t0 = time.perf_counter()
+    ref.run(start, 0, cycles=1)                        # compile (or load) the stepper
+    records = {"trubal": tr}
+    for name, sw in (("reference", 0), ("reference, YADE's three", ref.YADE_THREE),
+                     ("reference, all five", ref.YADE_ALL)):
+        t0 = time.perf_counter()
+        records[name] = ref.run(start, sw)
+        res["wall_s"][name] = time.perf_counter() - t0
+    if have_yade:
+        y = run_yade(start)
+        res["yade"] = {"version": y["version"], "stiffness": y["stiffness"]}
+        res["wall_s"]["yade"] = y["wall_s"]
+        records["yade"] = yade_record(y)
+        # YADE's getStress against trubal's sum over its contacts, where both were taken
+        own = np.asarray(y["stress"])
+        got = np.asarray(y["get_stress"])[np.asarray(y["detail_cycle"]) - 1]
+        sym = 0.5 * (got + got.transpose(0, 2, 1))
+        res["yade"]["get_stress_vs_own_sum"] = float(
+            np.abs(sym - own).max() / max(np.abs(own).max(), 1e-300))
+    first = first_cycle(tr["contacts"])
+    sliding = first_cycle(tr["sliding"])
+    res["first_contact"], res["first_sliding"] = first, sliding
+    pairs = [("trubal", "reference")]
+    if have_yade:
+        pairs += [("trubal", "yade"), ("reference, YADE's three", "yade"),
+                  ("reference, all five", "yade")]
+    for a, b in pairs:
+        ra, rb = records[a], records[b]
+        row = {"before_sliding": compare(ra, rb, first, sliding - 1),
+               "sliding_to_400": compare(ra, rb, sliding, min(400, cycles)),
+               "400_to_end": compare(ra, rb, min(400, cycles), cycles),
+               "centres": centres_table(ra, rb, start)}
+        res["pairs"][f"{a} | {b}"] = row
+    res["curves"]["cycle"] = thin_cycles(cycles)
+    for name, r in records.items():
+        m, d = mean_and_deviator(r["stress"])
+        res["curves"][name] = {"mean": thin(m.tolist()), "deviator": thin(d.tolist())}
+    # the end of the stage, sample by sample
+    for seed in seeds:
+        if seed == seeds[0]:
+            s_tr, s_start = tr, start
+        else:
+            s_sim = start_sample(seed)
+            s_start = export_start(s_sim, cycles, keep=(cycles,))
+            s_tr = run_trubal(s_sim, cycles, keep=(cycles,))
+        m, _ = mean_and_deviator(s_tr["stress"][-1:])
+        n = len(s_start["radius"])
+        row = {"seed": seed, "trubal_pressure": float(-m[0]),
+               "trubal_coordination": 2.0 * s_tr["contacts"][cycles - 1] / n,
+               "trubal_first_sliding": first_cycle(s_tr["sliding"])}
+        if have_yade:
+            y = y if seed == seeds[0] else run_yade(s_start)
+            my, _ = mean_and_deviator(y["get_stress"][-1:])
+            last = y["detail_cycle"].index(cycles)
+            row.update(yade_pressure=float(-my[0]),
+                       yade_coordination=2.0 * y["contacts"][last] / n,
+                       yade_first_sliding=first_cycle(y["sliding"][:DETAIL_UNTIL]),
+                       yade_wall_s=y["wall_s"])
+        res["samples"].append(row)
+        print(f"seed {seed}: done")
+    return res
+
+
+def print_tables(res):
+    print(f"start: the thesis's 300 spheres, dt {res['dt']:.6g}, {res['cycles']} cycles at "
+          f"strain rate {RATE:g}; first contact at cycle {res['first_contact']}, first "
+          f"sliding contact at cycle {res['first_sliding']} (trubal)")
+    if res["yade"]:
+        print(f"YADE {res['yade']['version']}: every contact's kn, ks, tan(phi) = "
+              f"{res['yade']['stiffness']}; getStress against the sum over its contacts "
+              f"{res['yade']['get_stress_vs_own_sum']:.1e}")
+    print("\nlargest relative difference of mean stress | deviator (relative to the mean "
+          "stress)")
+    print(f"{'records compared':42s} {'contact to sliding':>22s} {'sliding to 400':>22s} "
+          f"{'400 to end':>22s}")
+    for k, row in res["pairs"].items():
+        cells = [f"{row[w][0]:.1e} | {row[w][1]:.1e}" for w in
+                 ("before_sliding", "sliding_to_400", "400_to_end")]
+        print(f"{k:42s} " + " ".join(f"{c:>22s}" for c in cells))
+    print("\nlargest centre difference at cycle")
+    keys = list(next(iter(res["pairs"].values()))["centres"])
+    print(f"{'records compared':42s} " + " ".join(f"{k:>8s}" for k in keys))
+    for k, row in res["pairs"].items():
+        print(f"{k:42s} " + " ".join(f"{row['centres'][c]:8.1e}" for c in keys))
+    print(f"\nend of the stage (cycle {res['cycles']}), sample by sample")
+    print(f"{'seed':>6s} {'p trubal':>12s} {'p YADE':>12s} {'rel diff':>9s} {'Z trubal':>9s} "
+          f"{'Z YADE':>9s} {'1st slide':>10s}")
+    for s in res["samples"]:
+        yp = s.get("yade_pressure")
+        print(f"{s['seed']:6d} {s['trubal_pressure']:12.6g} "
+              + (f"{yp:12.6g} {abs(yp - s['trubal_pressure']) / s['trubal_pressure']:9.1e} "
+                 if yp is not None else f"{'-':>12s} {'-':>9s} ")
+              + f"{s['trubal_coordination']:9.4f} "
+              + (f"{s['yade_coordination']:9.4f} " if yp is not None else f"{'-':>9s} ")
+              + f"{s['trubal_first_sliding']!s:>4s}/{s.get('yade_first_sliding', '-')!s:<5s}")
+    print("\nrun times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in res["wall_s"].items()))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m bench validate", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--report", action="store_true",
+                    help="write docs/validation.md and its figure (from the saved results "
+                         "unless --rerun)")
+    ap.add_argument("--rerun", action="store_true", help="run again even with --report")
+    ap.add_argument("--quick", action="store_true",
+                    help="600 cycles and one sample, results not saved (a smoke run)")
+    a = ap.parse_args(argv)
+    if a.report and not a.rerun and RESULTS.exists():
+        res = json.loads(RESULTS.read_text())
+    else:
+        res = run_all(600, SEEDS[:1]) if a.quick else run_all()
+        if not a.quick:
+            RESULTS.write_text(json.dumps(res, indent=1) + "\n")
+    print_tables(res)
+    if a.report:
+        from .validate_report import report
+        report(res)
+    return 0

@@ -19,7 +19,7 @@ How each of trubal's settings is reached in YADE (Debian's yade 2023.02a):
 - Cell.homoDeform = 3 (HOMO_VEL_2ND: the convective term included) makes YADE's absolute
   velocity the fluctuating velocity plus the field's at the centre, the same central
   differences as trubal's motion.py;
-- YADE's centres are not wrapped into the cell; they are wrapped on output.
+- YADE's centres are not wrapped into the cell (nor on output: compared as nearest images).
 """
 import json
 import math
@@ -112,7 +112,9 @@ def main(start_path, out_path):
         if k > O.iter:
             O.run(k - O.iter, True)
         if k in keep:
-            centres[str(k)] = [list(O.cell.wrap(b.state.pos)) for b in O.bodies]
+            # unwrapped: a centre and its image differ by whole cells of the same cycle
+            # (O.cell.wrap would wrap into the cell of the next step)
+            centres[str(k)] = [list(b.state.pos) for b in O.bodies]
     out = dict(rows, centres=centres, stiffness=stiffness or None,
                cell_size=list(O.cell.size), version=str(getattr(__import__("yade.config")
                                                                .config, "version", "?")))

@@ -1,0 +1,43 @@
+"""bench/validate.py's export of the thesis's compaction start (no yade needed)."""
+import math
+
+import numpy as np
+import pytest
+
+from bench import validate
+
+
+def test_export_copies_the_start_sphere_for_sphere():
+    sim = validate.start_sample(0)
+    start = validate.export_start(sim, cycles=10, keep=(5, 50))
+    s = sim.scene.spheres
+    assert np.array_equal(np.array(start["position"]), s.position)
+    assert sorted(set(start["radius"])) == [10.0, 15.0]
+    assert start["radius"].count(15.0) == 100 and start["radius"].count(10.0) == 200
+    r = np.array(start["radius"])
+    m = np.array(start["mass"])
+    assert np.allclose(m, validate.DENSITY * 4.0 / 3.0 * math.pi * r ** 3, rtol=1e-12)
+    assert np.allclose(start["inertia"], 0.4 * m * r ** 2, rtol=1e-12)
+    assert start["dt"] == sim.time_step()
+    assert (start["kn"], start["ks"], start["mu"]) == (validate.KN, validate.KS, validate.MU)
+    assert start["strain_rate"] == [validate.RATE] * 3
+    assert start["keep_centres"] == [5]          # only cycles that the run reaches
+    # YADE's FrictMat per radius: Kn = 2 E1 R1 E2 R2 / (E1 R1 + E2 R2) with E = kn / R
+    e = {q: start["kn"] / q for q in (10.0, 15.0)}
+    kn = 2 * e[10.0] * 10.0 * e[15.0] * 15.0 / (e[10.0] * 10.0 + e[15.0] * 15.0)
+    assert kn == start["kn"]
+
+
+def test_seeds_give_other_samples():
+    a = validate.start_sample(validate.SEEDS[0]).scene.spheres.position
+    b = validate.start_sample(validate.SEEDS[1]).scene.spheres.position
+    # no centre of one sample is (nearly) a centre of the other
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    assert d.min() > 1e-6
+
+
+def test_export_refuses_a_shear_rate():
+    sim = validate.start_sample(0)
+    sim.set_strain_rate(0.0, 0.0, 0.0, 1e-3)
+    with pytest.raises(ValueError):
+        validate.export_start(sim)
