@@ -85,6 +85,17 @@ def _samples_table(res):
     return "\n".join(lines)
 
 
+def _code_gap(res):
+    gaps = [abs(r["yade_pressure"] - r["trubal_pressure"]) / r["trubal_pressure"]
+            for r in res["samples"] if "yade_pressure" in r]
+    return f"{100 * min(gaps):.0f} to {100 * max(gaps):.0f}%" if gaps else "-"
+
+
+def _seed_scatter(res):
+    p = np.array([r["trubal_pressure"] for r in res["samples"]])
+    return f"{100 * p.std(ddof=1) / p.mean():.0f}% (standard deviation)" if p.size > 1 else "-"
+
+
 def report(res):
     figure(res)
     y = res["yade"]
@@ -144,7 +155,8 @@ Largest distance between the two records' centres (nearest images):
 - *trubal against YADE*: while the forces are purely normal (before the first sliding
   contact the shear forces stay tiny: the field's relative velocity is along the branch
   vector) the two agree to rounding; the first difference (about 1e-10) is at the very
-  first contact, whose overlap is 7e-4 and carries the rounding of centres some 240 apart.
+  first contact, whose overlap is tiny (about 7e-4) and carries the rounding of its
+  centres, which lie a cell width apart (the contact crosses a face).
   Once shear forces matter the records drift apart (a dense assembly is chaotic: any
   difference grows).
 - *YADE's three choices* that TRUBAL's eq. C.4 (thesis appendix C.1) does not make: (a) the
@@ -153,17 +165,20 @@ Largest distance between the two records' centres (nearest images):
   r - overlap/2 (the periodic branch of the Cundall-Strack law), (c) the carried shear
   force turned by half a step's twist about the normal (ScGeom::rotate with the twist axis
   of ScGeom::precompute).  With the three switched on in the reference stepper the
-  difference from YADE falls by one to two orders of magnitude but does not close.
+  centres come much closer to YADE's, but the stress difference after the first sliding
+  contact hardly falls: the three do not close it.
 - *all five*: two more differences close it: (d) YADE turns the shear force with the
   normal to first order, s -= s x (n_old x n), where trubal projects it into the new plane
-  and restores its size (this one alone changes little here), and (e) YADE's velocity is
-  absolute, and with homoDeform = 3 a body carries the field's velocity at its centre
-  *before* its last move (NewtonIntegrator adds dVelGrad pos and the convective term
-  velGrad vel dt before moving the body), so the field's relative velocity at a contact is
-  that of the branch vector of the step before; trubal's (velocities relative to the
-  field) is that of the current branch vector.  The difference is (strain rate) x dt of
-  the relative motion in a step: a second-order term, but tangential, and it is what the
-  three choices leave.  With all five the records agree to about 1e-9 to the end.
+  and restores its size (alone, this one changes almost nothing here), and (e) YADE's
+  velocity is absolute, and with homoDeform = 3 a body carries the field's velocity at its
+  centre *before* its last move (NewtonIntegrator adds dVelGrad pos and the convective
+  term velGrad vel dt before moving the body), so the field's relative velocity at a
+  contact is that of the branch vector of the step before; trubal's (velocities relative
+  to the field) is that of the current branch vector.  The difference is (strain rate) x dt
+  of the relative motion in a step: second order, but tangential, and it is what the three
+  choices leave.  With all five, what is left grows from rounding at the dense packing's
+  chaotic rate (compare trubal against its own reference stepper, whose records part only
+  by the order of the sums).
 
 None of these is a trubal option: the switches live only in the reference stepper.
 
@@ -177,9 +192,10 @@ discarded are far enough apart that the samples share no candidate centres):
 
 {_samples_table(res)}
 
-The samples are chaotic systems started alike: trubal and YADE (with its own choices) end
-each sample at slightly different states, and the difference of the two is of the size
-that the five choices above make, not of a different physics.
+Both codes (YADE with its own choices) reach the same first sliding cycle in every
+sample; the end-of-stage pressures of the two codes differ by {_code_gap(res)}, against a
+scatter of {_seed_scatter(res)} between the samples of one code (trubal's): after 4,400
+chaotic cycles the two codes end each sample in a different state of the same statistics.
 
 Run times on this machine (one thread each): {walls}.  The reference stepper tests all
 pairs every step; YADE's time includes the per-contact sums this comparison takes in

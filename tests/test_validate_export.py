@@ -23,9 +23,12 @@ def test_export_copies_the_start_sphere_for_sphere():
     assert start["strain_rate"] == [validate.RATE] * 3
     assert start["keep_centres"] == [5]          # only cycles that the run reaches
     # YADE's FrictMat per radius: Kn = 2 E1 R1 E2 R2 / (E1 R1 + E2 R2) with E = kn / R
+    # (kn to rounding: kn / R * R need not give kn's last bit)
     e = {q: start["kn"] / q for q in (10.0, 15.0)}
-    kn = 2 * e[10.0] * 10.0 * e[15.0] * 15.0 / (e[10.0] * 10.0 + e[15.0] * 15.0)
-    assert kn == start["kn"]
+    for a in (10.0, 15.0):
+        for b in (10.0, 15.0):
+            kn = 2 * e[a] * a * e[b] * b / (e[a] * a + e[b] * b)
+            assert kn == pytest.approx(start["kn"], rel=1e-15)
 
 
 def test_seeds_give_other_samples():
