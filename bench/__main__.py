@@ -14,6 +14,9 @@ whole-test  bench/whole_test.py: what each setting (time step, rate, damping, sa
             converged reference; writes docs/accuracy.md's first section (resumes).
 damping     bench/damping_variants.py: the thesis's decks under each way of writing the
             contact dashpots (DAmping DASHPOT), 3 seeds each (resumes).
+validate    bench/validate.py: trubal against YADE from the same start (the thesis's compaction
+            start, no damping), and a standalone stepper with switches for YADE's choices;
+            `--report` writes docs/validation.md (skipped with a message without yade).
 mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
             fast oracle tests (`python -m bench mutants --help`; not in CI).
 Results are printed and saved as CSV in bench/results/.
@@ -146,6 +149,9 @@ def main():
     if sys.argv[1:2] == ["whole-test"]:
         from .whole_test import main as whole_test
         raise SystemExit(whole_test(sys.argv[2:]))
+    if sys.argv[1:2] == ["validate"]:
+        from .validate import main as validate
+        raise SystemExit(validate(sys.argv[2:]))
     if sys.argv[1:2] == ["mutants"]:
         from .mutants import main as mutants
         mutants(sys.argv[2:])
