@@ -85,3 +85,33 @@ def run_in_children(child_code, folder, names, crashed):
         rows[last] = crashed(last, p.returncode, p.stderr)
         todo = todo[todo.index(last) + 1:]
     return rows
+
+
+def collide(v0, frac, fraction_of_critical=0.002, kn=1e6, radius=1.0, density=1000.0,
+            dashpot=None):
+    """A head-on collision of two equal spheres at relative speed v0 with stiffness-
+    proportional damping ``frac`` (at 1 cycle per unit time; ``dashpot``: its variant, None
+    for the default).  Returns (contact duration, restitution coefficient, effective mass,
+    time step, simulation)."""
+    sim = Simulation([100.0, 100.0, 100.0], 2, 0)
+    material(sim, kn, kn, 0.0, radius, density)
+    if frac:
+        sim.set_damping(frac, 1.0, 1, 0, dashpot)   # stiffness-proportional only
+    sim.set_time_step_fraction(fraction_of_critical)
+    sim.create(50.0 - radius - 0.01, 50.0, 50.0, 1, 1)
+    sim.create(50.0 + radius + 0.01, 50.0, 50.0, 1, 1)
+    s = sim.scene.spheres
+    s.velocity[0, 0] = v0 / 2
+    s.velocity[1, 0] = -v0 / 2
+    steps_in_contact = 0
+    touched = False
+    for _ in range(200000):
+        sim.cycle(1)
+        if sim.scene.contacts.normal_force.max(initial=0.0) > 0.0:
+            touched = True
+            steps_in_contact += 1
+        elif touched:
+            break
+    dt = sim.time_step()
+    rel_after = s.velocity[1, 0] - s.velocity[0, 0]
+    return steps_in_contact * dt, rel_after / v0, s.mass[0] / 2, dt, sim

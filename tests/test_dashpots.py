@@ -13,7 +13,7 @@ from trubal.engine.dashpots import EXPLICIT_DASHPOT_LIMITS, VARIANTS
 from trubal.engine.simulation import Simulation
 from trubal.session import Options, Session, SessionError
 
-from helpers import material
+from helpers import collide, material
 
 K = 1e6
 RADIUS = 1.0
@@ -32,29 +32,11 @@ def pair(variant, frac=0.05, freq=1.0, mu=0.0, gap=0.01, fraction_of_critical=0.
     return sim
 
 
-def collide(variant, v0=0.01):
-    sim = pair(variant)
-    s = sim.scene.spheres
-    s.velocity[0, 0] = v0 / 2
-    s.velocity[1, 0] = -v0 / 2
-    steps = 0
-    touched = False
-    for _ in range(200000):
-        sim.cycle(1)
-        if sim.scene.contacts.normal_force.max(initial=0.0) > 0.0:
-            touched = True
-            steps += 1
-        elif touched:
-            break
-    return steps * sim.time_step(), (s.velocity[1, 0] - s.velocity[0, 0]) / v0, sim
-
-
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_every_variant_gives_the_spring_dashpot_restitution_head_on(variant):
     """Head on, every variant is the dashpot c = beta kn on the normal spring: duration
     pi / omega_d and restitution exp(-zeta pi / sqrt(1 - zeta^2)) of the closed form."""
-    T, e, sim = collide(variant)
-    m_eff = sim.scene.spheres.mass[0] / 2
+    T, e, m_eff, _dt, sim = collide(0.01, 0.05, dashpot=variant)
     c = sim.scene.damping.stiffness_coefficient * K
     zeta = c / (2 * math.sqrt(K * m_eff))
     assert 0.1 < zeta < 0.5                       # a clearly damped collision
