@@ -141,6 +141,24 @@ def test_hertz_law_with_dashpots_gives_the_serial_bits(scene, monkeypatch):
     assert not np.allclose(linear.scene.contacts.normal_force, serial.scene.contacts.normal_force)
 
 
+@pytest.mark.parametrize("dashpot", ["implicit", "ball", "normal", "increment"])
+def test_every_dashpot_variant_gives_the_serial_bits(scene, dashpot, monkeypatch):
+    """The dashpot law is inlined into both per-pair bodies: each variant, split into three
+    blocks, follows the serial pass bit for bit."""
+    damped = copy.deepcopy(scene)
+    damped.set_damping(0.05, 1.0, 1, 0, dashpot)   # light enough for the explicit ones
+    monkeypatch.setattr(simmod, "_thread_count", lambda: 3)
+    split = run(damped, 2, steps=12)
+    assert split._threaded[0].shape[0] == 4 and split._threaded[5].shape[0] > 0
+    monkeypatch.undo()
+    monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+    serial = run(damped, 1, steps=12)
+    for a, b in zip(state(split), state(serial)):
+        assert np.array_equal(a, b)
+    undamped = run(scene, 1, steps=12)
+    assert not np.array_equal(undamped.scene.spheres.velocity, serial.scene.spheres.velocity)
+
+
 two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                  reason="needs two threads")
 
