@@ -59,7 +59,8 @@ KNOBS = {
                 ("damp 0.5 mass only", dict(THESIS, damp=(0.5, 0.25, 0, 1))),
                 ("damp 0.5 stiffness only", dict(THESIS, damp=(0.5, 0.25, 1, 0))),
                 ("damp 0.2", dict(THESIS, damp=(0.2, 0.25, 0, 0))),
-                ("damp 0.05", dict(THESIS, damp=(0.05, 0.25, 0, 0)))],
+                ("damp 0.05", dict(THESIS, damp=(0.05, 0.25, 0, 0))),
+                ("damp 0.5, implicit dashpots", dict(THESIS, dashpot="implicit"))],
     "lubrication method (vis 1)": [(f"vis 1 {m}", dict(THESIS, vis=1.0, method=m))
                                    for m in ("closed", "database", "direct grid 10")],
     "N": [(f"N {n}", dict(THESIS, n=n)) for n in (300, 1000, 3000)],
@@ -88,7 +89,8 @@ def cycles(s):
 def name_of(s, seed):
     d = "-".join(f"{v:g}" for v in s["damp"])
     m = s["method"].replace(" ", "") if s["vis"] else "dry"
-    return f"n{s['n']}-f{s['frac']:g}-r{s['rate']:g}-d{d}-v{s['vis']:g}{m}-s{seed}"
+    v = f"-{s['dashpot']}" if s.get("dashpot") else ""
+    return f"n{s['n']}-f{s['frac']:g}-r{s['rate']:g}-d{d}{v}-v{s['vis']:g}{m}-s{seed}"
 
 
 def seeds_for(s):
@@ -137,8 +139,9 @@ _WARM = set()     # the effects this worker process has compiled (or loaded) ker
 
 def _deck(sav, s, c):
     lines = [f"restart {sav}", "gain 1.0e-8 1e-3", f"frac {s['frac']:g}"]
-    if s["damp"] != THESIS["damp"]:
-        lines.append("damp {:g} {:g} {:d} {:d}".format(*s["damp"]))
+    if s["damp"] != THESIS["damp"] or s.get("dashpot"):
+        lines.append("damp {:g} {:g} {:d} {:d}".format(*s["damp"])
+                     + (f" dashpot {s['dashpot']}" if s.get("dashpot") else ""))
     if s["vis"]:
         lines.append(f"vis {s['vis']:g} method {s['method']}")
     lines += [f"grid 0 0 {-s['rate']:g} 0 0 0", f"c {c} S1MS2={CONFINING:g}"]
@@ -151,7 +154,7 @@ def _warm_up(s, sav):
     import tempfile
     from trubal.batch import run_deck
     from trubal.session import Options
-    kind = (s["n"], s["vis"], s["method"], s["damp"])
+    kind = (s["n"], s["vis"], s["method"], s["damp"], s.get("dashpot"))
     if kind in _WARM:
         return
     with tempfile.TemporaryDirectory() as tmp:

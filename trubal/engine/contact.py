@@ -10,13 +10,9 @@ for linear springs except for the overlap already present at the step a contact 
 Shear force   carried from step to step, turned into the current contact plane, incremented
 by -ks * (tangential relative displacement of the contact point) and capped at mu * Fn.
 Optional stiffness-proportional (Rayleigh) damping adds dashpots of coefficient beta*kn (normal)
-and beta*ks (shear) on top of the springs; they are not part of the carried shear force.  The
-explicit dashpot is unstable at TRUBAL's own time step once a sphere has several contacts (the
-manual warns of this), so each dashpot is integrated semi-implicitly against the share of the
-two spheres' mass it acts on:  F = -c v / (1 + c dt (Zi/mi + Zj/mj) g),  with Z the contacts of
-each sphere in the previous step and g = 1 (normal) or 1 + r^2 m / I = 3.5 (shear, which also
-turns the spheres).  For c dt / m << 1 this is the plain Rayleigh dashpot; for stiff dashpots it
-can remove at most the relative velocity, never reverse it.
+and beta*ks (shear) beside the springs, written in one of the ways of dashpots.py (the
+DASHPOT variant); they are not part of the carried shear force.  The implicit variant needs
+each sphere's contacts of the previous step (count_prev; counted into count_next).
 
 Forces are "on j from i"; the branch vector d points from i to j.  The stress sum collects
 F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sign).
