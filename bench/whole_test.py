@@ -427,6 +427,9 @@ def _findings(ref_mean):
     bias = (sizes[300][0] - sizes[big][0]) / ref
     bias_se = math.hypot(sizes[300][1], sizes[big][1]) / ref
     fluid = paired(dict(THESIS, vis=1.0, method="database"), THESIS)[0][key]
+    implicit = paired(dict(THESIS, dashpot="implicit"), REFERENCE)[0][key]
+    by_frac = [paired(st, REFERENCE)[0][key][0] for _, st in KNOBS["FRAction"]]
+    frac_spread = (max(by_frac) - min(by_frac)) / ref
     limit, pts = quasi_static_limit()
     return ["### What limits the thesis's own result", "",
             f"- **A single 300-sphere run's seed scatter: {sizes[300][2] / ref:.1%}** of the "
@@ -436,20 +439,26 @@ def _findings(ref_mean):
             f"against the {big:,}-sphere mean** at the same settings (" + ", ".join(
                 f"{n:,}: {(v[0] - sizes[big][0]) / ref:+.1%} ± "
                 f"{math.hypot(v[1], sizes[big][1]) / ref:.1%}"
-                for n, v in sorted(sizes.items()) if n != big) + "): the means fall with "
-            "the size, so small periodic samples look stronger at their peak, though with "
-            "this many samples the bias is only about two standard errors from zero.",
+                for n, v in sorted(sizes.items()) if n != big) + "): "
+            + ("the means fall with the size, so small periodic samples look stronger at "
+               "their peak." if bias > 2 * bias_se else
+               "the means rise with the size, so small periodic samples look weaker at "
+               "their peak." if bias < -2 * bias_se else
+               "within two standard errors of zero, so no size bias is measurable with "
+               "these samples."),
             f"- **The loading rate with the thesis's damping: {th[0] / ref:+.1%} ± "
-            f"{th[1] / ref:.1%}** against the reference, paired.  It comes from the damping's "
-            "stiffness-proportional dashpots (`beta kn` on each contact's relative velocity), "
-            "whose viscous stress grows with the rate: the same run with the mass part only "
-            f"is {mass_only[0] / ref:+.1%} ± {mass_only[1] / ref:.1%}.  It also explains the "
-            "odd FRAction curve: trubal integrates those dashpots semi-implicitly (commands/"
-            "damping.md), which takes off more of their force the longer the step, so a "
-            "smaller FRAction applies more of the viscous stress and moves the result "
-            "*away* from the quasi-static one; the larger 0.1 looks better for that reason "
-            "alone.  At the reference's rate halving FRAction changes the peak by less than "
-            "1% (above).",
+            f"{th[1] / ref:.1%}** against the reference, paired.  Part of it is the "
+            "damping's viscous stress, which grows with the rate: the same run with the mass "
+            f"part only is {mass_only[0] / ref:+.1%} ± {mass_only[1] / ref:.1%}.  The time "
+            f"step hardly matters: the four FRActions from 0.1 to 0.0125 lie within "
+            f"{frac_spread:.2%} of each other, because the default explicit normal dashpot "
+            "applies the same force at any step.  The implicit dashpots (`DASHPOT implicit`, "
+            f"trubal's only form before the variants) give {implicit[0] / ref:+.1%} ± "
+            f"{implicit[1] / ref:.1%}: integrated against the spheres' masses, they take "
+            "off less of the viscous force the longer the step, so with them the result "
+            "depends on FRAction as well as on the rate (the whole test of commit 3166740, "
+            "made with them, found a smaller FRAction further from the reference; "
+            "docs/physics.md, 'Dashpot variants').",
             f"- **The pore fluid at viscosity 1 moves the peak deviator by "
             f"{fluid[0] / ref:+.1e}** (paired, ± {fluid[1] / ref:.0e}), and the methods "
             "differ from each other by less still: at the thesis's viscosity and rate the "
@@ -540,11 +549,9 @@ def _pick_table(table, ref_mean):
            "the thesis's other settings, so their error is included).  Statistical: the "
            "sample size whose seed scatter of one run is within the target, from the "
            "scatter measured at each N scaled as 1/sqrt(N) from the nearest larger "
-           "measured size; or the number of 300-sphere runs to average.  FRAction 0.1 "
-           "owes its small error to the semi-implicit dashpots (above), not to a better "
-           "integration; and the 300-sphere size bias (the sample size table) comes on top "
-           "of both columns, so a target below it needs a larger sample whatever else is "
-           "chosen.", "",
+           "measured size; or the number of 300-sphere runs to average.  A size bias, where "
+           "the sample size table shows one, comes on top of both columns, so a target below "
+           "it needs a larger sample whatever else is chosen.", "",
            "| target | cheapest setting within it | wall s | spheres for one run's scatter "
            "| or 300-sphere runs averaged |", "|---|---|---|---|---|"]
     sc = {n: v[2] / ref_mean[key] for n, v in n_stats.items() if np.isfinite(v[2])}

@@ -56,7 +56,7 @@ def inertial_number(strain_rate, radius, mass, stress):
 
 # the inertial number above which the thesis's triaxial test's peak deviator moves with the
 # loading rate by more than 1% (docs/accuracy.md, "The whole test": bench/whole_test.py)
-QUASI_STATIC_INERTIAL = 6e-4
+QUASI_STATIC_INERTIAL = 1e-3
 
 
 # a contact counts as load-bearing when its normal force exceeds this fraction of the mean
