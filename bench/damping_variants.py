@@ -320,12 +320,45 @@ def report():
     return main_table, coord_table
 
 
+def cost(snapshot, rounds=2):
+    """Particle-steps per second of each variant on a compacted sample (full Rayleigh damping
+    at the thesis's values, FRAction 0.05), 1 and 2 threads, best of 3 x 1000 cycles."""
+    import numba
+    from trubal.engine.simulation import Simulation
+    for _ in range(rounds):
+        for variant in VARIANTS:
+            for threads in (1, 2):
+                numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+                sim = Simulation.from_snapshot(snapshot)[0]
+                sim.scene.contacts.valid = False
+                sim.set_damping(0.5, 0.25, 0, 0, variant)
+                sim.set_time_step_fraction(0.05)
+                if variant in ("ball", "increment"):
+                    import trubal.engine.simulation as engine
+                    engine.EXPLICIT_DASHPOT_LIMITS = (math.inf,) * 4   # cost only
+                sim.cycle(300)
+                best = math.inf
+                for _ in range(3):
+                    t0 = time.perf_counter()
+                    sim.cycle(1000)
+                    best = min(best, time.perf_counter() - t0)
+                print(f"  {variant:9s} {threads} thread(s): "
+                      f"{sim.scene.spheres.count * 1000 / best / 1e6:.2f} M particle-steps/s",
+                      flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m bench damping", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report", action="store_true", help="only redraw from the results file")
+    ap.add_argument("--cost", metavar="SNAPSHOT",
+                    help="only time each variant on a compacted sample (e.g. the whole test's "
+                         "bench/results/whole-test/samples/n3000-s1/compacted.sav)")
     a = ap.parse_args(argv)
+    if a.cost:
+        cost(a.cost)
+        return
     if not a.report:
         run_all(a.jobs)
     report()
