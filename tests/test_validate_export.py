@@ -44,3 +44,26 @@ def test_export_refuses_a_shear_rate():
     sim.set_strain_rate(0.0, 0.0, 0.0, 1e-3)
     with pytest.raises(ValueError):
         validate.export_start(sim)
+
+
+def test_reference_stepper_is_trubal_to_the_bit_past_the_first_sliding_contact():
+    """bench/reference_stepper.py writes trubal's formulation again, testing every pair every
+    step and with no list, no blocks and no space order: through the first contacts (cycle
+    37) and the first sliding one (cycle 130) to cycle 250 it gives trubal's counts and
+    centres bit for bit, and its stress to the rounding of the sum's order; a YADE switch
+    (the lever arm r - overlap/2) departs from it."""
+    from bench import reference_stepper
+    cycles = 250
+    sim = validate.start_sample(0)
+    start = validate.export_start(sim, cycles=cycles, keep=(100, 250))
+    ours = validate.run_trubal(sim, cycles, keep=(100, 250))
+    ref = reference_stepper.run(start)
+    assert ref["contacts"] == ours["contacts"]
+    assert ref["sliding"] == ours["sliding"] and max(ours["sliding"]) > 0
+    a, b = np.array(ref["stress"]), np.array(ours["stress"])
+    scale = np.abs(b).max(axis=(1, 2))[:, None, None] + 1e-300
+    assert (np.abs(a - b) / scale).max() < 1e-14
+    for k in ("100", "250"):
+        assert np.array_equal(np.array(ref["centres"][k]), np.array(ours["centres"][k]))
+    arm = reference_stepper.run(start, switches=reference_stepper.ARM)
+    assert not np.array_equal(np.array(arm["centres"]["250"]), np.array(ours["centres"]["250"]))
