@@ -246,7 +246,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
                 n_sliding += 1
             if cross[q, 10] > worst:
                 worst = cross[q, 10]
-            if beta > 0.0:
+            if beta > 0.0 and dashpot_mode == IMPLICIT:
                 count_next[i] += 1
             ri = radius[i]
         else:
@@ -355,8 +355,9 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
                 fx -= cn * nx + gx
                 fy -= cn * ny + gy
                 fz -= cn * nz + gz
-                count_next[i] += 1
-                count_next[j] += 1
+                if dashpot_mode == IMPLICIT:
+                    count_next[i] += 1
+                    count_next[j] += 1
             force[j, 0] += fx
             force[j, 1] += fy
             force[j, 2] += fz
@@ -538,7 +539,7 @@ def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
             moment[k, 0] -= rk * cross[q, 3]
             moment[k, 1] -= rk * cross[q, 4]
             moment[k, 2] -= rk * cross[q, 5]
-            if beta > 0.0:
+            if beta > 0.0 and dashpot_mode == IMPLICIT:
                 count_next[k] += 1
     n_c, n_s, worst = _rows(own, start[hi], hi, pos, vel, angvel, radius, surface_type,
                             first, second, shear_force, normal_force, sliding, kn_table,

@@ -106,6 +106,7 @@ def coordination_measures(first, second, normal_force, n, loaded_fraction):
                     degree[first[p]] += 1
                     degree[second[p]] += 1
                     contacts += 1
-    kept = n - int(np.sum(removed))
+    rattlers = int(np.sum(removed))
+    kept = n - rattlers
     mechanical = 2.0 * contacts / kept if kept > 0 else 0.0
-    return mechanical, 2.0 * loaded / n, n - kept
+    return mechanical, 2.0 * loaded / n, rattlers

@@ -18,6 +18,7 @@ import numpy as np
 
 from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
                       contact_pass_blocks, cross_contacts)
+from .dashpots import IMPLICIT
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .motion import CHUNK, _advance_range, advance, advance_blocks, chunk_totals
@@ -161,15 +162,16 @@ def run_steps(max_steps, numbers,
     for k in range(servo_active.shape[0]):
         if servo_active[k]:
             any_servo = True
-    # contacts per sphere, needed only by the stiffness-proportional dashpots
+    # contacts per sphere, needed only by the implicit dashpots
     n = pos.shape[0]
+    counting = beta > 0.0 and dashpot_mode == IMPLICIT
     # (no allocation when they are not: each costs a `c 1` some 50 ns)
-    if beta > 0.0:
+    if counting:
         count_prev = np.zeros(n, np.int64)
         count_next = np.zeros(n, np.int64)
     else:
         count_prev = count_next = first[:0]
-    if beta > 0.0:
+    if counting:
         for p in range(first.shape[0]):
             if normal_force[p] > 0.0:
                 count_prev[first[p]] += 1
@@ -231,7 +233,7 @@ def run_steps(max_steps, numbers,
                 dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                 t_chunks, t_blocks, hertz)
-        if beta > 0.0:
+        if counting:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
         if gravity is not None:
@@ -342,7 +344,7 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
             if gravity is not None:      # a block's spheres have all their contacts now
                 add_gravity(force, mass, gravity, lo, hi)
             barrier(sync, blocks)
-            if beta > 0.0:
+            if beta > 0.0 and dashpot_mode == IMPLICIT:
                 # this step's counts are read: they become the next step's, cleared
                 for i in range(lo, hi):
                     count_prev[i] = 0
