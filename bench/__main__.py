@@ -17,6 +17,8 @@ damping     bench/damping_variants.py: the thesis's decks under each way of writ
 validate    bench/validate.py: trubal against YADE from the same start (the thesis's compaction
             start, no damping), and a standalone stepper with switches for YADE's choices;
             `--report` writes docs/validation.md (skipped with a message without yade).
+rolling     bench/rolling_triaxial.py: the thesis's triaxial with and without ROLling 0.1
+            (bench/rolling_results.json; docs/physics.md, "Rolling resistance").
 mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
             fast oracle tests (`python -m bench mutants --help`; not in CI).
 Results are printed and saved as CSV in bench/results/.
@@ -152,6 +154,10 @@ def main():
     if sys.argv[1:2] == ["validate"]:
         from .validate import main as validate
         raise SystemExit(validate(sys.argv[2:]))
+    if sys.argv[1:2] == ["rolling"]:
+        from .rolling_triaxial import main as rolling
+        rolling()
+        return
     if sys.argv[1:2] == ["mutants"]:
         from .mutants import main as mutants
         mutants(sys.argv[2:])

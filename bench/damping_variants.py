@@ -76,13 +76,13 @@ def triaxial_deck(sav, frac):
 
 def _lifted(variant, frac):
     """Whether this run needs the explicit-dashpot check lifted."""
-    from trubal.engine.dashpots import VARIANTS as V, explicit_dashpot_load
+    from trubal.engine.laws.dashpots import VARIANTS as V, explicit_dashpot_load
     # the thesis's deck: beta = 0.5 / (2 pi 0.25), kn = ks = 2e8, lightest mass (radius 10,
     # density 1000), critical step 2 sqrt(m / 4e8)
     m = 1000.0 * 4.0 / 3.0 * math.pi * 10.0 ** 3
     dt = frac * 2.0 * math.sqrt(m / 4e8)
     load = explicit_dashpot_load(V[variant], 0.5 / (2 * math.pi * 0.25), 2e8, 2e8, dt, m)
-    from trubal.engine.dashpots import EXPLICIT_DASHPOT_LIMITS
+    from trubal.engine.laws.dashpots import EXPLICIT_DASHPOT_LIMITS
     return load > EXPLICIT_DASHPOT_LIMITS[V[variant]]
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from trubal.engine import snapshot
-from trubal.engine.dashpots import EXPLICIT_DASHPOT_LIMITS, VARIANTS
+from trubal.engine.laws.dashpots import EXPLICIT_DASHPOT_LIMITS, VARIANTS
 from trubal.engine.simulation import Simulation
 from trubal.session import Options, Session, SessionError
 

@@ -255,6 +255,7 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
     """Small scenes run the fluid's phase 1 on other threads beside the serial contact pass.
     Whatever the number of lanes, the contact results and every pair's fluid force equal
     those of the two passes run one after the other (bit for bit)."""
+    from trubal.engine import laws
     from trubal.engine.contact import contact_pass
     from trubal.engine.lubrication_pass import contact_and_pair_forces, pair_forces
     sim = _lubricated_sample(method)
@@ -268,10 +269,9 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
 
     def contact_args():
         return (s.position, s.velocity, s.angular_velocity, s.radius, s.surface_type, c.first,
-                c.second, c.shear_force.copy(), c.normal_force.copy(), c.sliding.copy(),
-                mat.normal_stiffness, mat.shear_stiffness, mat.friction, 0.0, 0, s.mass,
+                c.second, c.history.copy(), laws.kernel_laws(mat.tables, None), 0.0, 0, s.mass,
                 none, none, cell.lengths, cell.shear_step, cell.strain_rate, dt,
-                np.zeros_like(s.force), np.zeros_like(s.moment), np.zeros((3, 3)), None)
+                np.zeros_like(s.force), np.zeros_like(s.moment), np.zeros((3, 3)))
 
     lub_args = (float(lub.viscosity), int(lub.method), int(lub.grid), params)
     ref_c = contact_args()
@@ -286,7 +286,7 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
         result = np.zeros(3)
         contact_and_pair_forces(*got_c, *lub_args, work.copy(), lanes, *got, result)
         assert tuple(result) == (counts[0], counts[1], counts[2])
-        for a, b in zip(ref_c[7:10] + ref_c[22:25], got_c[7:10] + got_c[22:25]):
+        for a, b in zip(ref_c[7:8] + ref_c[18:21], got_c[7:8] + got_c[18:21]):
             assert np.array_equal(a, b)
         active = ref[1] >= 0
         assert np.array_equal(ref[1], got[1])

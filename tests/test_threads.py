@@ -141,6 +141,22 @@ def test_hertz_law_with_dashpots_gives_the_serial_bits(scene, monkeypatch):
     assert not np.allclose(linear.scene.contacts.normal_force, serial.scene.contacts.normal_force)
 
 
+def test_rolling_resistance_gives_the_serial_bits(scene, monkeypatch):
+    """Rolling moments of the pairs between blocks go through the blocks' buffer to both
+    spheres: blocks and serial agree, and the moments are there."""
+    rolled = copy.deepcopy(scene)
+    rolled.set_pair_parameter("rolling_friction", 0.2, 1, 1)
+    threaded = run(rolled, 2, steps=12)
+    assert threaded._threaded[5].shape[0] > 0
+    monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
+    serial = run(rolled, 1, steps=12)
+    assert serial._threaded is None
+    assert np.abs(serial.scene.contacts.rolling_moment).max() > 0
+    for a, b in zip(state(threaded) + [threaded.scene.contacts.history],
+                    state(serial) + [serial.scene.contacts.history]):
+        assert np.array_equal(a, b)
+
+
 @pytest.mark.parametrize("dashpot", ["implicit", "ball", "normal", "increment"])
 def test_every_dashpot_variant_gives_the_serial_bits(scene, dashpot, monkeypatch):
     """The dashpot law is inlined into both per-pair bodies: each variant, split into three

@@ -23,12 +23,13 @@ def _compiled_kernel_cache():
     here = os.path.dirname(os.path.abspath(__file__))
     h = hashlib.sha256(__version__.encode())
     for sub in KERNEL_PACKAGES:
-        folder = os.path.join(here, sub)
-        for f in sorted(os.listdir(folder)):
-            if f.endswith(".py"):
-                with open(os.path.join(folder, f), "rb") as fh:
-                    h.update(f.encode())
-                    h.update(fh.read())
+        for folder, dirs, files in sorted(os.walk(os.path.join(here, sub))):
+            dirs[:] = sorted(d for d in dirs if not d.startswith(("_", ".")))
+            for f in sorted(files):
+                if f.endswith(".py"):
+                    with open(os.path.join(folder, f), "rb") as fh:
+                        h.update(os.path.relpath(os.path.join(folder, f), here).encode())
+                        h.update(fh.read())
     base = os.environ.get("TRUBAL_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
         "trubal")

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .engine.dashpots import NAMES as DASHPOT_NAMES
+from .engine.laws import summaries as contact_law_summaries
+from .engine.laws.dashpots import NAMES as DASHPOT_NAMES
 from .engine.measure import LOADED_FRACTION, QUASI_STATIC_INERTIAL
 from .engine.periodic import branch_vector
 
@@ -102,6 +103,7 @@ def _extra_info(sim):
         g = sc.gravity
         out.append(f"  gravity {g[0]:g} {g[1]:g} {g[2]:g}")
     mat = sc.materials
+    out.extend("  " + line for line in contact_law_summaries(mat.tables))
     for t in np.nonzero(mat.hertz_shear_modulus > 0.0)[0]:
         out.append(f"  Hertz-Mindlin size type {t}: G {mat.hertz_shear_modulus[t]:g}  "
                    f"nu {mat.hertz_poisson[t]:g}")

@@ -7,6 +7,7 @@ exist, Restart must come first) and writes the output.
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -268,8 +269,15 @@ class Session:
     def do_friction(self, c):
         self.sim.set_friction(c.args["amu"], c.args["isurf"], c.args["jsurf"])
 
+    def do_rolling(self, c):
+        mu_r = c.args["mu_r"]
+        if not (math.isfinite(mu_r) and mu_r >= 0.0):
+            raise SessionError(f"ROLling mu_r must be finite and not negative (got "
+                               f"{mu_r:g})", "e.g. rol 0.1 1 1; 0 switches it off")
+        self.sim.set_pair_parameter("rolling_friction", mu_r, c.args["isurf"], c.args["jsurf"])
+
     def do_damping(self, c):
-        from .engine.dashpots import VARIANTS
+        from .engine.laws.dashpots import VARIANTS
         a = c.args
         dashpot = c.keywords.get("DASHPOT")
         if dashpot is not None:

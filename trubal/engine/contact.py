@@ -1,45 +1,35 @@
-"""The contact pass: forces between touching spheres, with Coulomb friction (thesis C.1).
+"""The contact pass: the drivers that run the contact laws (laws/) over the pair list.
 
-The normal law is chosen per scene: TRUBAL's linear springs (``hertz`` is None), or the
-Hertz-Mindlin law of the HERTZ command (contact_hertz.py), which then also sets the shear
-stiffness from the normal force.  numba compiles a separate loop for each choice, so the linear
-scene carries no Hertz code.  Everything else below is common to both laws.
-
-Linear normal force  Fn = kn * overlap  (the total form; TRUBAL's incremental form gives the same
-for linear springs except for the overlap already present at the step a contact forms).
-Shear force   carried from step to step, turned into the current contact plane, incremented
-by -ks * (tangential relative displacement of the contact point) and capped at mu * Fn.
-Optional stiffness-proportional (Rayleigh) damping adds dashpots of coefficient beta*kn (normal)
-and beta*ks (shear) beside the springs, written in one of the ways of dashpots.py (the
-DASHPOT variant); they are not part of the carried shear force.  The implicit variant needs
-each sphere's contacts of the previous step (count_prev; counted into count_next).
+Two drivers run the same per-pair function, laws.pair_law: the serial pass over whole rows
+of the list (_rows), and the pass over the pairs that reach from one thread's block into
+another's (cross_contacts).  Each holds only what a driver must: the pair's geometry (the
+minimum image, the overlap), the reads of the spheres' arrays, and where the forces go.
+Which laws act is the ``laws`` argument (laws.kernel_laws): a law the scene does not use is
+None there, and numba compiles a pass without its code.
 
 Forces are "on j from i"; the branch vector d points from i to j.  The stress sum collects
-F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sign).
+F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sign).  The
+implicit dashpots need each sphere's contacts of the previous step (count_prev; counted into
+count_next).
 """
 import numba as nb
 import numpy as np
 
-from .contact_hertz import hertz_stiffness
-from .dashpots import IMPLICIT, dashpot_force
+from .laws import pair_law, clear_pair, touching_before
+from .laws.dashpots import IMPLICIT, implicit_share
+from .laws.kinematics import centre_velocity, contact_point_velocity
 from .periodic import branch_vector
 
 
 # error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
-# for non-finite values every step instead)
-# pair_contact is the per-pair body for the pairs that reach from one thread's block into
-# another's.  The serial pass (_rows) keeps its own copy of the same lines on purpose: built on
-# pair_contact (numba IR inlining) it ran 2.6-3x slower (554 against 182 ns per sphere at
-# N = 3,000: numba then counts references to the arrays it passes, at every pair), still 7%
-# slower with reference counting switched off (_nrt=False), and without inlining 3.4x.  Change
-# the two together; tests/test_threads.py checks that they give the same bits.
+# for non-finite values every step instead).  _nrt=False: the drivers allocate nothing, and
+# with reference counting numba would count the arrays pair_law takes at every pair.
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
-                 shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                 dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt, hertz):
-    """The contact of listed pair p for one step: updates its carried shear force, normal
-    force and sliding flag, and returns (state, force on j (3), n x tangential force (3),
-    branch vector (3), overlap / smaller radius) with state 0 apart, 1 sticking, 2 sliding."""
+def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second, history, laws,
+                 beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
+    """The contact of listed pair p for one step (a pair between blocks): updates its
+    history and returns (state, force on j (3), moment on j (3), moment on i (3), branch
+    vector (3), overlap / smaller radius) with state 0 apart, 1 sticking, 2 sliding."""
     i = np.uint64(first[p])
     j = np.uint64(second[p])
     dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
@@ -48,109 +38,29 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
     d2 = dx * dx + dy * dy + dz * dz
     reach = ri + rj
     if d2 >= reach * reach:
-        if normal_force[p] != 0.0 or sliding[p] != 0:
-            shear_force[p, 0] = 0.0
-            shear_force[p, 1] = 0.0
-            shear_force[p, 2] = 0.0
-            normal_force[p] = 0.0
-            sliding[p] = 0
-        return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, dx, dy, dz, 0.0
+        if touching_before(history, p):
+            clear_pair(history, p)
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, dx, dy, dz, 0.0
     dist = np.sqrt(d2)
     inv = 1.0 / dist
     nx, ny, nz = dx * inv, dy * inv, dz * inv
     overlap = reach - dist
-    ti = surface_type[i]
-    tj = surface_type[j]
-    mu = mu_table[ti, tj]
-    if hertz is None:
-        kn = kn_table[ti, tj]
-        ks = ks_table[ti, tj]
-        fn = kn * overlap
-    else:
-        h_size, h_gmod, h_poiss = hertz
-        t = h_size[i]
-        if h_gmod[t] <= 0.0:
-            t = h_size[j]
-        kn, ks, fn = hertz_stiffness(h_gmod[t], h_poiss[t], ri, rj, overlap, kn_table[ti, tj],
-                                     ks_table[ti, tj])
-    # velocity of j's contact point relative to i's, including the affine field
-    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
-    gdot = 2.0 * strain_rate[3]
     wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
     wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
-    vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
-    vy = vel[j, 1] - vel[i, 1] + ed22 * dy
-    vz = vel[j, 2] - vel[i, 2] + ed33 * dz
-    # - (wj x rj n) - (wi x ri n)
-    vx -= rj * (wjy * nz - wjz * ny) + ri * (wiy * nz - wiz * ny)
-    vy -= rj * (wjz * nx - wjx * nz) + ri * (wiz * nx - wix * nz)
-    vz -= rj * (wjx * ny - wjy * nx) + ri * (wix * ny - wiy * nx)
-    vn = vx * nx + vy * ny + vz * nz
-    tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-    # carried shear force: turn it into the current tangent plane, keep its size
-    sx, sy, sz = shear_force[p, 0], shear_force[p, 1], shear_force[p, 2]
-    old = sx * sx + sy * sy + sz * sz
-    sn = sx * nx + sy * ny + sz * nz
-    sx -= sn * nx
-    sy -= sn * ny
-    sz -= sn * nz
-    if old > 0.0:
-        now = sx * sx + sy * sy + sz * sz
-        if now > 0.0:
-            # back to the carried size: sqrt(old / now) = sqrt(1 + q); a series when the tilt
-            # is small (always, in practice), none when the force lay mostly along the normal
-            # (then what is left is rounding, not a shear force to restore)
-            q = sn * sn / now
-            if q < 1e-3:
-                f = 1.0 + q * (0.5 - 0.125 * q)
-            elif q < 1.0:
-                f = np.sqrt(1.0 + q)
-            else:
-                f = 1.0
-            sx *= f
-            sy *= f
-            sz *= f
-    ox, oy, oz = sx, sy, sz
-    sx -= ks * tx * dt
-    sy -= ks * ty * dt
-    sz -= ks * tz * dt
-    limit = mu * fn
-    s2 = sx * sx + sy * sy + sz * sz
-    state = 1
-    if s2 > limit * limit:
-        f = limit / np.sqrt(s2) if s2 > 0.0 else 0.0
-        sx *= f
-        sy *= f
-        sz *= f
-        state = 2
-    shear_force[p, 0] = sx
-    shear_force[p, 1] = sy
-    shear_force[p, 2] = sz
-    fn_old = normal_force[p]
-    normal_force[p] = fn
-    sliding[p] = state - 1
-    # total force on j
-    fx = fn * nx + sx
-    fy = fn * ny + sy
-    fz = fn * nz + sz
-    if beta > 0.0:
-        share = 0.0
-        if dashpot_mode == IMPLICIT:
-            share = (max(count_prev[i], 1) / mass[i] + max(count_prev[j], 1) / mass[j]) * dt
-        cn, gx, gy, gz = dashpot_force(dashpot_mode, beta, kn, ks, vn, tx, ty, tz, share,
-                                       state == 2, fn - fn_old, sx - ox, sy - oy, sz - oz, dt)
-        fx -= cn * nx + gx
-        fy -= cn * ny + gy
-        fz -= cn * nz + gz
-    # the tangential part turns both spheres: each moment is -r (n x Ft)
-    fdn = fx * nx + fy * ny + fz * nz
-    ftx = fx - fdn * nx
-    fty = fy - fdn * ny
-    ftz = fz - fdn * nz
-    cx = ny * ftz - nz * fty
-    cy = nz * ftx - nx * ftz
-    cz = nx * fty - ny * ftx
-    return state, fx, fy, fz, cx, cy, cz, dx, dy, dz, overlap / min(ri, rj)
+    vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
+                                 vel[j, 2], dx, dy, dz, strain_rate[0], strain_rate[1],
+                                 strain_rate[2], 2.0 * strain_rate[3])
+    vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri, rj,
+                                        nx, ny, nz)
+    share = 0.0
+    if beta > 0.0 and dashpot_mode == IMPLICIT:
+        share = implicit_share(count_prev[i], count_prev[j], mass[i], mass[j], dt)
+    state, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz = pair_law(
+        p, i, j, np.uint64(surface_type[i]), np.uint64(surface_type[j]), history, laws, ri,
+        rj, nx, ny, nz, overlap, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, beta, dashpot_mode,
+        share, dt)
+    return (state, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, dx, dy, dz,
+            overlap / min(ri, rj))
 
 
 # The stress needs only the symmetric part of sum F (x) d (the step loop takes
@@ -182,12 +92,10 @@ def _reduce_stress(chunk_sums, stress_sum):
         stress_sum[1, 2] += chunk_sums[c, 5]
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
-          shear_force, normal_force, sliding,
-          kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
-          lengths, shear_step, strain_rate, dt,
-          force, moment, chunk_sums, cross_slot, cross, hertz):
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second, history,
+          laws, beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+          strain_rate, dt, force, moment, chunk_sums, cross_slot, cross):
     """The serial pass over pairs p_lo..p_hi (whole rows of the list).  A pair whose second
     sphere lies at or beyond ``hi`` belongs to another thread's block: its contact was computed
     beforehand into row cross_slot[p] of ``cross`` (contact_pass_blocks), and its second
@@ -197,10 +105,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
     gdot = 2.0 * strain_rate[3]
-    if hertz is not None:
-        # unpacked once: unpacked per contact, numba counted references to the three arrays
-        # at every contact (33 ns a contact)
-        h_size, h_gmod, h_poiss = hertz
+    counting = beta > 0.0 and dashpot_mode == IMPLICIT
     n_contacts = 0
     n_sliding = 0
     worst = 0.0
@@ -236,19 +141,18 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         if second[p] >= hi:
             # a pair reaching into another block, computed before this pass
             q = np.uint64(cross_slot[p])
-            if cross[q, 6] == 0.0:
+            if cross[q, X_STATE] == 0.0:
                 continue
             fx, fy, fz = cross[q, 0], cross[q, 1], cross[q, 2]
-            cx, cy, cz = cross[q, 3], cross[q, 4], cross[q, 5]
-            dx, dy, dz = cross[q, 7], cross[q, 8], cross[q, 9]
+            m_ix, m_iy, m_iz = cross[q, X_MI], cross[q, X_MI + 1], cross[q, X_MI + 2]
+            dx, dy, dz = cross[q, X_D], cross[q, X_D + 1], cross[q, X_D + 2]
             n_contacts += 1
-            if cross[q, 6] == 2.0:
+            if cross[q, X_STATE] == 2.0:
                 n_sliding += 1
-            if cross[q, 10] > worst:
-                worst = cross[q, 10]
-            if beta > 0.0 and dashpot_mode == IMPLICIT:
+            if cross[q, X_RATIO] > worst:
+                worst = cross[q, X_RATIO]
+            if counting:
                 count_next[i] += 1
-            ri = radius[i]
         else:
             dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
             ri = radius[i]
@@ -256,128 +160,48 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
             d2 = dx * dx + dy * dy + dz * dz
             reach = ri + rj
             if d2 >= reach * reach:
-                if normal_force[p] != 0.0 or sliding[p] != 0:
-                    shear_force[p, 0] = 0.0
-                    shear_force[p, 1] = 0.0
-                    shear_force[p, 2] = 0.0
-                    normal_force[p] = 0.0
-                    sliding[p] = 0
+                if touching_before(history, p):
+                    clear_pair(history, p)
                 continue
             dist = np.sqrt(d2)
             inv = 1.0 / dist
             nx, ny, nz = dx * inv, dy * inv, dz * inv
             overlap = reach - dist
-            ti = np.uint64(surface_type[i])
-            tj = np.uint64(surface_type[j])
-            mu = mu_table[ti, tj]
-            if hertz is None:
-                kn = kn_table[ti, tj]
-                ks = ks_table[ti, tj]
-                fn = kn * overlap
-            else:
-                # the properties of the first sphere's size type, else the second's
-                t = h_size[i]
-                if h_gmod[t] <= 0.0:
-                    t = h_size[j]
-                kn, ks, fn = hertz_stiffness(h_gmod[t], h_poiss[t], ri, rj, overlap,
-                                             kn_table[ti, tj], ks_table[ti, tj])
-            # velocity of j's contact point relative to i's, including the affine field
             wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
             wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
-            vx = vel[j, 0] - vel[i, 0] + ed11 * dx + gdot * dy
-            vy = vel[j, 1] - vel[i, 1] + ed22 * dy
-            vz = vel[j, 2] - vel[i, 2] + ed33 * dz
-            # - (wj x rj n) - (wi x ri n)
-            vx -= rj * (wjy * nz - wjz * ny) + ri * (wiy * nz - wiz * ny)
-            vy -= rj * (wjz * nx - wjx * nz) + ri * (wiz * nx - wix * nz)
-            vz -= rj * (wjx * ny - wjy * nx) + ri * (wix * ny - wiy * nx)
-            vn = vx * nx + vy * ny + vz * nz
-            tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-            # carried shear force: turn it into the current tangent plane, keep its size
-            sx, sy, sz = shear_force[p, 0], shear_force[p, 1], shear_force[p, 2]
-            old = sx * sx + sy * sy + sz * sz
-            sn = sx * nx + sy * ny + sz * nz
-            sx -= sn * nx
-            sy -= sn * ny
-            sz -= sn * nz
-            if old > 0.0:
-                now = sx * sx + sy * sy + sz * sz
-                if now > 0.0:
-                    # back to the carried size: sqrt(old / now) = sqrt(1 + q); a series when the
-                    # tilt is small (always, in practice), none when the force lay mostly along
-                    # the normal (then what is left is rounding, not a shear force to restore)
-                    q = sn * sn / now
-                    if q < 1e-3:
-                        f = 1.0 + q * (0.5 - 0.125 * q)
-                    elif q < 1.0:
-                        f = np.sqrt(1.0 + q)
-                    else:
-                        f = 1.0
-                    sx *= f
-                    sy *= f
-                    sz *= f
-            ox, oy, oz = sx, sy, sz
-            sx -= ks * tx * dt
-            sy -= ks * ty * dt
-            sz -= ks * tz * dt
-            limit = mu * fn
-            s2 = sx * sx + sy * sy + sz * sz
-            slide = 0
-            if s2 > limit * limit:
-                f = limit / np.sqrt(s2) if s2 > 0.0 else 0.0
-                sx *= f
-                sy *= f
-                sz *= f
-                slide = 1
-                n_sliding += 1
-            shear_force[p, 0] = sx
-            shear_force[p, 1] = sy
-            shear_force[p, 2] = sz
-            fn_old = normal_force[p]
-            normal_force[p] = fn
-            sliding[p] = slide
+            vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
+                                         vel[j, 2], dx, dy, dz, ed11, ed22, ed33, gdot)
+            vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri,
+                                                rj, nx, ny, nz)
+            share = 0.0
+            if counting:
+                share = implicit_share(count_prev[i], count_prev[j], mass[i], mass[j], dt)
+            state, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz = pair_law(
+                p, i, j, np.uint64(surface_type[i]), np.uint64(surface_type[j]), history,
+                laws, ri, rj, nx, ny, nz, overlap, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz,
+                beta, dashpot_mode, share, dt)
             n_contacts += 1
+            if state == 2:
+                n_sliding += 1
             r = overlap / min(ri, rj)
             if r > worst:
                 worst = r
-            # total force on j
-            fx = fn * nx + sx
-            fy = fn * ny + sy
-            fz = fn * nz + sz
-            if beta > 0.0:
-                share = 0.0
-                if dashpot_mode == IMPLICIT:
-                    share = (max(count_prev[i], 1) / mass[i]
-                             + max(count_prev[j], 1) / mass[j]) * dt
-                cn, gx, gy, gz = dashpot_force(dashpot_mode, beta, kn, ks, vn, tx, ty, tz,
-                                               share, slide == 1, fn - fn_old, sx - ox,
-                                               sy - oy, sz - oz, dt)
-                fx -= cn * nx + gx
-                fy -= cn * ny + gy
-                fz -= cn * nz + gz
-                if dashpot_mode == IMPLICIT:
-                    count_next[i] += 1
-                    count_next[j] += 1
+            if counting:
+                count_next[i] += 1
+                count_next[j] += 1
             force[j, 0] += fx
             force[j, 1] += fy
             force[j, 2] += fz
-            # moments of the tangential part about each centre: both are -r (n x Ft)
-            ftx = fx - (fx * nx + fy * ny + fz * nz) * nx
-            fty = fy - (fx * nx + fy * ny + fz * nz) * ny
-            ftz = fz - (fx * nx + fy * ny + fz * nz) * nz
-            cx = ny * ftz - nz * fty
-            cy = nz * ftx - nx * ftz
-            cz = nx * fty - ny * ftx
-            moment[j, 0] -= rj * cx
-            moment[j, 1] -= rj * cy
-            moment[j, 2] -= rj * cz
+            moment[j, 0] += m_jx
+            moment[j, 1] += m_jy
+            moment[j, 2] += m_jz
         # sphere i's row sums and the chunk's stress, whoever computed the pair
         fix -= fx
         fiy -= fy
         fiz -= fz
-        mix -= ri * cx
-        miy -= ri * cy
-        miz -= ri * cz
+        mix += m_ix
+        miy += m_iy
+        miz += m_iz
         s00 += fx * dx
         s11 += fy * dy
         s22 += fz * dz
@@ -397,22 +221,19 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
 
 
 @nb.njit(cache=True, error_model="numpy")
-def contact_pass(pos, vel, angvel, radius, surface_type, first, second,
-                 shear_force, normal_force, sliding,
-                 kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
-                 lengths, shear_step, strain_rate, dt,
-                 force, moment, stress_sum, hertz=None):
-    """Accumulate contact forces and moments for one step, on one thread.  ``hertz``: None
-    (linear springs) or (size_type, shear modulus per size type, Poisson's ratio per type).
+def contact_pass(pos, vel, angvel, radius, surface_type, first, second, history, laws,
+                 beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                 strain_rate, dt, force, moment, stress_sum):
+    """Accumulate contact forces and moments for one step, on one thread.  ``history``: the
+    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws().
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     n = pos.shape[0]
     chunk_sums = np.zeros(((n + CHUNK - 1) // CHUNK, N_STRESS))
     result = _rows(0, first.shape[0], n, pos, vel, angvel, radius, surface_type, first, second,
-                   shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
-                   dashpot_mode, mass,
-                   count_prev, count_next, lengths, shear_step, strain_rate, dt, force, moment,
-                   chunk_sums, np.zeros(0, np.int64), np.zeros((0, N_CROSS)), hertz)
+                   history, laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
+                   shear_step, strain_rate, dt, force, moment, chunk_sums,
+                   np.zeros(0, np.int64), np.zeros((0, N_CROSS)))
     _reduce_stress(chunk_sums, stress_sum)
     return result
 
@@ -429,7 +250,10 @@ CHUNK = 64       # spheres per stress sum: fixed, so the grouping never depends 
 # work of a pair between blocks in the pass of its first sphere's block (read from the buffer
 # and joined) and in its second sphere's (added), in units of a pair computed in the pass
 W_JOIN, W_INCOMING = 0.4, 0.1
-N_CROSS = 11     # per pair reaching into a later block: force (3), turn (3), state, d (3), r
+# per pair reaching into a later block: force on j (3), moment on j (3), moment on i (3),
+# state, branch vector (3), overlap / smaller radius
+X_MJ, X_MI, X_STATE, X_D, X_RATIO = 3, 6, 9, 10, 13
+N_CROSS = 14
 
 
 def _cross(bounds, first, second):
@@ -477,9 +301,8 @@ def cross_slots(bounds, start, first, second):
 # arrays it passes at every pair (125 ns a pair against 50); neither function allocates.
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
 def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
-                   first, second, shear_force, normal_force, sliding, kn_table, ks_table,
-                   mu_table, beta, dashpot_mode, mass, count_prev, lengths, shear_step,
-                   strain_rate, dt, hertz):
+                   first, second, history, laws, beta, dashpot_mode, mass, count_prev, lengths,
+                   shear_step, strain_rate, dt):
     """Phase 1, block b's share: the pairs reaching into a later block, computed once and
     kept in ``cross`` for both of their spheres (shared out evenly among the blocks: they all
     belong to the earlier ones)."""
@@ -487,30 +310,30 @@ def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surf
     per = (n_cross + blocks - 1) // blocks
     for q in range(np.uint64(b * per), np.uint64(min(n_cross, (b + 1) * per))):
         p = np.uint64(cross_pairs[q])
-        state, fx, fy, fz, cx, cy, cz, dx, dy, dz, r = pair_contact(
-            p, pos, vel, angvel, radius, surface_type, first, second, shear_force,
-            normal_force, sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass,
-            count_prev, lengths, shear_step, strain_rate, dt, hertz)
+        (state, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, dx, dy, dz, r) = pair_contact(
+            p, pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
+            dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
         cross[q, 0] = fx
         cross[q, 1] = fy
         cross[q, 2] = fz
-        cross[q, 3] = cx
-        cross[q, 4] = cy
-        cross[q, 5] = cz
-        cross[q, 6] = state
-        cross[q, 7] = dx
-        cross[q, 8] = dy
-        cross[q, 9] = dz
-        cross[q, 10] = r
+        cross[q, X_MJ] = mjx
+        cross[q, X_MJ + 1] = mjy
+        cross[q, X_MJ + 2] = mjz
+        cross[q, X_MI] = mix
+        cross[q, X_MI + 1] = miy
+        cross[q, X_MI + 2] = miz
+        cross[q, X_STATE] = state
+        cross[q, X_D] = dx
+        cross[q, X_D + 1] = dy
+        cross[q, X_D + 2] = dz
+        cross[q, X_RATIO] = r
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
 def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
-               pos, vel, angvel, radius, surface_type, first, second,
-               shear_force, normal_force, sliding,
-               kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
-               lengths, shear_step, strain_rate, dt, force, moment, chunk_sums, block_stats,
-               hertz):
+               pos, vel, angvel, radius, surface_type, first, second, history, laws,
+               beta, dashpot_mode, mass, count_prev, count_next,
+               lengths, shear_step, strain_rate, dt, force, moment, chunk_sums, block_stats):
     """Phase 2, block b: its spheres' shares of the pairs between blocks first (after phase 1
     of every block), then its own rows; its contacts, sliding and worst overlap go to
     block_stats[b]."""
@@ -525,27 +348,25 @@ def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
         moment[k, 0] = 0.0
         moment[k, 1] = 0.0
         moment[k, 2] = 0.0
-        rk = radius[k]
         for t in range(np.uint64(incoming_start[k]), np.uint64(incoming_start[k + 1])):
             p = incoming[t]
             if p >= own:
                 break
             q = np.uint64(cross_slot[p])
-            if cross[q, 6] == 0.0:
+            if cross[q, X_STATE] == 0.0:
                 continue
             force[k, 0] += cross[q, 0]
             force[k, 1] += cross[q, 1]
             force[k, 2] += cross[q, 2]
-            moment[k, 0] -= rk * cross[q, 3]
-            moment[k, 1] -= rk * cross[q, 4]
-            moment[k, 2] -= rk * cross[q, 5]
+            moment[k, 0] += cross[q, X_MJ]
+            moment[k, 1] += cross[q, X_MJ + 1]
+            moment[k, 2] += cross[q, X_MJ + 2]
             if beta > 0.0 and dashpot_mode == IMPLICIT:
                 count_next[k] += 1
     n_c, n_s, worst = _rows(own, start[hi], hi, pos, vel, angvel, radius, surface_type,
-                            first, second, shear_force, normal_force, sliding, kn_table,
-                            ks_table, mu_table, beta, dashpot_mode, mass, count_prev, count_next,
-                            lengths, shear_step, strain_rate, dt, force, moment, chunk_sums,
-                            cross_slot, cross, hertz)
+                            first, second, history, laws, beta, dashpot_mode, mass, count_prev,
+                            count_next, lengths, shear_step, strain_rate, dt, force, moment,
+                            chunk_sums, cross_slot, cross)
     block_stats[b, 0] = n_c
     block_stats[b, 1] = n_s
     block_stats[b, 2] = worst
@@ -566,28 +387,27 @@ def block_totals(block_stats):
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross,
-                        pos, vel, angvel, radius, surface_type, first, second,
-                        shear_force, normal_force, sliding,
-                        kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev,
-                        count_next, lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
-                        chunk_sums, block_stats, hertz=None):
+                        pos, vel, angvel, radius, surface_type, first, second, history, laws,
+                        beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                        strain_rate, dt, force, moment, stress_sum, chunk_sums, block_stats):
     """contact_pass over the blocks ``bounds`` (block_bounds) in parallel, with its bits; it
     sets force and moment (contact_pass adds to them).
     ``incoming``: the pairs of each sphere as second sphere, in list order
     (neighbors.reverse_index); ``cross_slot``, ``cross_pairs``: from cross_slots for these
     bounds; ``cross``: their buffer.  Returns what contact_pass returns."""
     blocks = bounds.shape[0] - 1
+    # (numba's parallel loops cannot take a tuple within a tuple: laws is unpacked outside
+    # them and packed again inside)
+    tables, hertz_arrays, roll = laws
     for b in nb.prange(blocks):
         cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
-                       first, second, shear_force, normal_force, sliding, kn_table, ks_table,
-                       mu_table, beta, dashpot_mode, mass, count_prev, lengths, shear_step,
-                       strain_rate, dt, hertz)
+                       first, second, history, (tables, hertz_arrays, roll), beta, dashpot_mode, mass, count_prev,
+                       lengths, shear_step, strain_rate, dt)
     for b in nb.prange(blocks):
         block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
-                   pos, vel, angvel, radius, surface_type, first, second, shear_force,
-                   normal_force, sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass,
-                   count_prev,
-                   count_next, lengths, shear_step, strain_rate, dt, force, moment, chunk_sums,
-                   block_stats, hertz)
+                   pos, vel, angvel, radius, surface_type, first, second, history,
+                   (tables, hertz_arrays, roll),
+                   beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                   strain_rate, dt, force, moment, chunk_sums, block_stats)
     _reduce_stress(chunk_sums, stress_sum)
     return block_totals(block_stats)

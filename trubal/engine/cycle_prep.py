@@ -20,20 +20,21 @@ def _min_nan(m, v):
 
 
 @nb.njit(cache=True)
-def scene_summary(mass, radius, surface_type, fixity, kn, ks, hertz_modulus, gravity,
+def scene_summary(mass, radius, surface_type, fixity, step_stiffness, hertz_modulus, gravity,
                   strain_rate, servo_max_rate, servo_on):
     """What a Cycle checks and switches on, in one pass over the spheres.  Returns
 
     (spheres, mass_ok, critical time step, smallest radius, largest radius, any velocity held,
      Hertz on, gravity on, types_ok, fastest strain rate)
 
-    mass_ok: no mass <= 0.  The critical time step is 2 sqrt(m_min / (kn + ks)_max) over the
-    pairs of surface types present (inf when either is not positive; see
+    mass_ok: no mass <= 0.  The critical time step is 2 sqrt(m_min / k_max) over the pairs of
+    surface types present, k from step_stiffness (laws.time_step_stiffness: kn + ks and what
+    other laws add; inf when either is not positive; see
     Simulation.critical_time_step).  The fastest strain rate is the largest of |ed11|, |ed22|,
     |ed33|, |2 ed12| and, with servo targets, edmax (the servo may drive ed11 ed22 ed33 up to
     it).  Minima and maxima carry a NaN as numpy's do, so that the numbers are those the numpy
     expressions gave."""
-    n_types = kn.shape[0]
+    n_types = step_stiffness.shape[0]
     # the loops are written so that the compiler vectorises them (no branches): a NaN is
     # noted aside and applied after
     present = 0           # bit t set: surface type t is present
@@ -65,7 +66,7 @@ def scene_summary(mass, radius, surface_type, fixity, kn, ks, hertz_modulus, gra
         if present >> a & 1:
             for b in range(n_types):
                 if present >> b & 1:
-                    v = kn[a, b] + ks[a, b]
+                    v = step_stiffness[a, b]
                     if v > k:
                         k = v
     critical = np.inf
@@ -110,15 +111,15 @@ def _put(buf, at, a):
 
 
 @nb.njit(cache=True)
-def save_state(buf, flags, position, velocity, angular_velocity, rotation, force, moment,
-               shear_force, normal_force, drift, lengths, strain_rate, stress, sliding):
-    """Copy the stepped state, in this order, into ``buf`` (and ``sliding`` into ``flags``).
-    Returns the number of floats it needs; when that is more than ``buf`` holds (or ``flags``
-    is too short) nothing is copied and the caller gives larger buffers."""
+def save_state(buf, position, velocity, angular_velocity, rotation, force, moment, history,
+               drift, lengths, strain_rate, stress):
+    """Copy the stepped state, in this order, into ``buf``.  Returns the number of floats it
+    needs; when that is more than ``buf`` holds nothing is copied and the caller gives a
+    larger buffer."""
     need = (position.size + velocity.size + angular_velocity.size + rotation.size + force.size
-            + moment.size + shear_force.size + normal_force.size + drift.size + lengths.size
-            + strain_rate.size + stress.size)
-    if need > buf.shape[0] or sliding.shape[0] > flags.shape[0]:
+            + moment.size + history.size + drift.size + lengths.size + strain_rate.size
+            + stress.size)
+    if need > buf.shape[0]:
         return need
     at = _put(buf, 0, position)
     at = _put(buf, at, velocity)
@@ -126,12 +127,9 @@ def save_state(buf, flags, position, velocity, angular_velocity, rotation, force
     at = _put(buf, at, rotation)
     at = _put(buf, at, force)
     at = _put(buf, at, moment)
-    at = _put(buf, at, shear_force)
-    at = _put(buf, at, normal_force)
+    at = _put(buf, at, history)
     at = _put(buf, at, drift)
     at = _put(buf, at, lengths)
     at = _put(buf, at, strain_rate)
     at = _put(buf, at, stress)
-    for i in range(sliding.shape[0]):
-        flags[i] = sliding[i]
     return need

@@ -47,6 +47,7 @@ from ..lubrication.constants import (CAV_NONE, M_CLOSED, M_DATABASE, M_DIRECT, M
 from ..lubrication.dbkernel import similarity_lookup, thesis_lookup
 from ..lubrication.reynolds import pair_force
 from .contact import contact_pass
+from .laws.kinematics import centre_velocity
 from .periodic import branch_vector
 
 IMPLICIT_ABOVE = 0.5   # c dt / m_share above which the squeeze is integrated implicitly
@@ -122,9 +123,9 @@ def _pair(p, pos, radius, first, second, lengths, shear_step, hmax, fz_out, st_o
 @nb.njit(cache=True, inline="always")
 def _normal_rate(vel, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
     """dh0/dt: the relative velocity of j's centre (affine field included) along n."""
-    vx = vel[j, 0] - vel[i, 0] + strain_rate[0] * dx + 2.0 * strain_rate[3] * dy
-    vy = vel[j, 1] - vel[i, 1] + strain_rate[1] * dy
-    vz = vel[j, 2] - vel[i, 2] + strain_rate[2] * dz
+    vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
+                                 vel[j, 2], dx, dy, dz, strain_rate[0], strain_rate[1],
+                                 strain_rate[2], 2.0 * strain_rate[3])
     return vx * nx + vy * ny + vz * nz
 
 
@@ -143,9 +144,9 @@ def _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
     ey *= s
     ez *= s
     fx_, fy_, fz_ = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
-    vx = vel[j, 0] - vel[i, 0] + strain_rate[0] * dx + 2.0 * strain_rate[3] * dy
-    vy = vel[j, 1] - vel[i, 1] + strain_rate[1] * dy
-    vz = vel[j, 2] - vel[i, 2] + strain_rate[2] * dz
+    vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
+                                 vel[j, 2], dx, dy, dz, strain_rate[0], strain_rate[1],
+                                 strain_rate[2], 2.0 * strain_rate[3])
     w = vx * nx + vy * ny + vz * nz
     ux = vx * ex + vy * ey + vz * ez
     uy = vx * fx_ + vy * fy_ + vz * fz_
@@ -161,9 +162,9 @@ def _entrainment(vel, angvel, radius, i, j, nx, ny, nz, dx, dy, dz, strain_rate)
     """(dh0/dt, |U|): the approach rate and the entrainment speed of the consistent kinematics,
     U = f v_t - n x (R_i omega_i - R_j omega_j) with f = (R_j - R_i)/(R_i + R_j), the vector
     form of the local components in dbkernel.db_lookup (no frame needs building)."""
-    vx = vel[j, 0] - vel[i, 0] + strain_rate[0] * dx + 2.0 * strain_rate[3] * dy
-    vy = vel[j, 1] - vel[i, 1] + strain_rate[1] * dy
-    vz = vel[j, 2] - vel[i, 2] + strain_rate[2] * dz
+    vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
+                                 vel[j, 2], dx, dy, dz, strain_rate[0], strain_rate[1],
+                                 strain_rate[2], 2.0 * strain_rate[3])
     w = vx * nx + vy * ny + vz * nz
     ri = radius[i]
     rj = radius[j]
@@ -336,10 +337,9 @@ def _contact_cost(method):
 
 
 @nb.njit(cache=True, parallel=True)
-def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, second,
-                            shear_force, normal_force, sliding, kn_table, ks_table, mu_table,
-                            beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-                            strain_rate, dt, force, moment, stress_sum, hertz,
+def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, second, history,
+                            laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
+                            shear_step, strain_rate, dt, force, moment, stress_sum,
                             eta, method, grid, params, work, lanes, fz_out, st_out, geo,
                             result):
     """The serial contact pass and phase 1 at once, on separate threads (small scenes, whose
@@ -359,11 +359,9 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
     for lane in nb.prange(lanes):
         if lane == 0:
             n_c, n_s, worst = contact_pass(
-                pos, vel, angvel, radius, surface_type, first, second, shear_force,
-                normal_force, sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass,
-                count_prev,
-                count_next, lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
-                hertz)
+                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
+                dashpot_mode, mass, count_prev, count_next, lengths, shear_step, strain_rate,
+                dt, force, moment, stress_sum)
             result[0] = n_c
             result[1] = n_s
             result[2] = worst

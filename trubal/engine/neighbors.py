@@ -224,21 +224,18 @@ def pair_map(old_start, old_second, new_start, new_second):
 
 
 @nb.njit(cache=True)
-def inherit_history(source, old_shear, old_normal, old_sliding):
-    """The carried quantities of the new list's pairs, taken from the old list (pair_map)."""
+def inherit_history(source, old_history):
+    """The history of the new list's pairs (all its columns), taken from the old list
+    (pair_map); a new pair starts with none."""
     npairs = source.shape[0]
-    shear = np.zeros((npairs, 3))
-    normal = np.zeros(npairs)
-    sliding = np.zeros(npairs, np.uint8)
+    width = old_history.shape[1]
+    history = np.zeros((npairs, width))
     for q in range(npairs):
         p = source[q]
         if p >= 0:
-            shear[q, 0] = old_shear[p, 0]
-            shear[q, 1] = old_shear[p, 1]
-            shear[q, 2] = old_shear[p, 2]
-            normal[q] = old_normal[p]
-            sliding[q] = old_sliding[p]
-    return shear, normal, sliding
+            for k in range(width):
+                history[q, k] = old_history[p, k]
+    return history
 
 
 @nb.njit(cache=True)

@@ -13,12 +13,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import neighbors
+from . import laws, neighbors
 from . import walls as wall_logic
 from .cycle_prep import save_state, scene_summary
-from .dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
-from .dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
-from .dashpots import explicit_dashpot_load
+from .laws.dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
+from .laws.dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
+from .laws.dashpots import explicit_dashpot_load
 from .generate import place_spheres
 from .measure import (LOADED_FRACTION, contact_statistics, coordination_measures,
                       inertial_number, solid_volume)
@@ -240,8 +240,8 @@ def _type(name, value):
 class _Plan:
     """What a run takes besides the state: checked once per Cycle, and kept for the next one
     when nothing has touched the scene in between (cycle's ``resume``)."""
-    __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "pair_laws", "hertz_on",
-                 "held", "gravity", "lubrication", "hertz", "sorting", "scalars", "skin", "reach",
+    __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "laws", "hertz_on",
+                 "held", "gravity", "lubrication", "sorting", "scalars", "skin", "reach",
                  "fixity", "walls", "has_fixity", "step_per_mass", "threaded", "alpha", "beta",
                  "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch")
 
@@ -381,6 +381,16 @@ class Simulation:
         if not (math.isfinite(mu) and mu >= 0.0):
             raise EngineError(f"friction coefficient must be finite and not negative (got {mu:g})")
         self._pair_table(self.scene.materials.friction, mu, a, b)
+
+    def set_pair_parameter(self, name, value, a, b):
+        """One value of a contact law's table per pair of surface types (laws.TABLES)."""
+        if name not in laws.TABLE_INDEX:
+            raise EngineError(f"no contact law has a table named {name!r}")
+        if not (math.isfinite(value) and value >= 0.0):
+            raise EngineError(f"the {name.replace('_', ' ')} must be finite and not negative "
+                              f"(got {value:g})")
+        self._pair_table(self.scene.materials.tables[name], float(value), a, b)
+        self._plan = None
 
     def set_damping(self, fraction, frequency, mass_off, stiffness_off, dashpot=None):
         """Rayleigh damping; ``dashpot``: how the contact dashpots are written (a name of
@@ -705,7 +715,7 @@ class Simulation:
         """Compare the linear stiffnesses (which set the time step) with the Hertz tangent
         stiffnesses at the mean normal force of the contacts.  Returns (kn_hertz, ks_hertz,
         kn_linear, ks_linear, mean force) or None when no contact carries force."""
-        from .contact_hertz import hertz_tangent_stiffness
+        from .laws.hertz import hertz_tangent_stiffness
         sc = self.scene
         s, c, mat = sc.spheres, sc.contacts, sc.materials
         if not mat.hertz_on or not c.readable:
@@ -812,7 +822,9 @@ class Simulation:
         for f in ("position", "velocity", "angular_velocity", "rotation", "force", "moment"):
             setattr(s, f, np.ascontiguousarray(getattr(s, f)[:, p]))
         s.fixity = np.ascontiguousarray(s.fixity[:, p + [3 + k for k in p]])
-        sc.contacts.shear_force = np.ascontiguousarray(sc.contacts.shear_force[:, p])
+        for f in laws.VECTOR_FIELDS:
+            v = getattr(sc.contacts, f.name)
+            v[...] = v[:, p]
         sc.contacts.drift = np.ascontiguousarray(sc.contacts.drift[:, p])
         sc.cell.lengths = sc.cell.lengths[p].copy()
         sc.cell.reference_lengths = sc.cell.reference_lengths[p].copy()
@@ -996,13 +1008,11 @@ class Simulation:
             a, b = where[c.first], where[c.second]
             swap = a > b
             i, j = np.where(swap, b, a), np.where(swap, a, b)
-            shear = c.shear_force.copy()
-            shear[swap] *= -1.0
+            history = c.history.copy()
+            history[swap] *= laws.SWAP_SIGNS
             pairs = np.lexsort((j, i))
             c.first, c.second = i[pairs], j[pairs]
-            c.shear_force = shear[pairs]
-            c.normal_force = c.normal_force[pairs]
-            c.sliding = c.sliding[pairs]
+            c.history = history[pairs]
             c.start = np.zeros(n + 1, np.int64)
             np.cumsum(np.bincount(c.first, minlength=n), out=c.start[1:])
         self._threaded = None
@@ -1056,11 +1066,10 @@ class Simulation:
             self._wall_members()
             start, first, second = wall_logic.drop_pairs(start, first, second, w.member)
         source = neighbors.pair_map(c.start, c.second, start, second)
-        shear, normal, sliding = neighbors.inherit_history(source, c.shear_force,
-                                                           c.normal_force, c.sliding)
+        history = neighbors.inherit_history(source, c.history)
         self._lubrication_inherit(source)
         c.start, c.first, c.second = start, first, second
-        c.shear_force, c.normal_force, c.sliding = shear, normal, sliding
+        c.history = history
         c.drift = np.zeros((s.count, 3))
         c.strain_since_build = 0.0
         c.skin = skin
@@ -1097,18 +1106,13 @@ class Simulation:
         sc = self.scene
         s, c, cell = sc.spheres, sc.contacts, sc.cell
         arrays = (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
-                  c.shear_force, c.normal_force, c.drift, cell.lengths, cell.strain_rate,
-                  sc.stress, c.sliding)
+                  c.history, c.drift, cell.lengths, cell.strain_rate, sc.stress)
         buf = getattr(self, "_cp_floats", None)
-        flags = getattr(self, "_cp_flags", None)
-        if buf is None or save_state(buf, flags, *arrays) > buf.shape[0] \
-                or flags.shape[0] < c.sliding.shape[0]:
-            need = sum(a.size for a in arrays[:-1])
+        if buf is None or save_state(buf, *arrays) > buf.shape[0]:
+            need = sum(a.size for a in arrays)
             # room for a longer pair list after a rebuild
             self._cp_floats = buf = np.empty(need + need // 4)
-            self._cp_flags = flags = np.empty(c.sliding.shape[0] + c.sliding.shape[0] // 4 + 16,
-                                              c.sliding.dtype)
-            save_state(buf, flags, *arrays)
+            save_state(buf, *arrays)
         # what the effects step along with the spheres: the walls' servo state, and the
         # lubrication work array (the direct method's pressure fields, which warm-start the
         # next solves; a list rebuild replaces the array, so the copy is of the array itself)
@@ -1116,13 +1120,13 @@ class Simulation:
         walls = (w.position.copy(), w.velocity.copy(), w.stress.copy()) if w.on else None
         work = getattr(self, "_lub_work", None)
         lub = (work.copy(), self._lub_key) if sc.lubrication.on and work is not None else None
-        return (buf, flags, arrays, (c.start, c.first, c.second, c.skin), c.strain_since_build,
+        return (buf, arrays, (c.start, c.first, c.second, c.skin), c.strain_since_build,
                 cell.shear_step, sc.time, sc.cycle, walls, lub)
 
     def _restore(self, cp):
         sc = self.scene
         s, c = sc.spheres, sc.contacts
-        buf, flags, arrays, lists, c.strain_since_build, sc.cell.shear_step, sc.time, \
+        buf, arrays, lists, c.strain_since_build, sc.cell.shear_step, sc.time, \
             sc.cycle, walls, lub = cp
         if walls is not None:
             w = sc.walls
@@ -1130,13 +1134,11 @@ class Simulation:
         if lub is not None:
             self._lub_work, self._lub_key = lub[0].copy(), lub[1]
         saved, at = [], 0
-        for a in arrays[:-1]:
+        for a in arrays:
             saved.append(buf[at:at + a.size].reshape(a.shape).copy())
             at += a.size
-        sliding = flags[:arrays[-1].shape[0]].copy()
         (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
-         c.shear_force, c.normal_force, c.drift, lengths, rates, stress) = saved
-        c.sliding = sliding
+         c.history, c.drift, lengths, rates, stress) = saved
         c.start, c.first, c.second, c.skin = lists
         c.valid = True
         sc.cell.lengths[:] = lengths
@@ -1149,9 +1151,10 @@ class Simulation:
         fastest strain rate, with the servo's edmax when there are ``targets``)."""
         sc = self.scene
         s, mat, servo = sc.spheres, sc.materials, sc.servo
-        summary = scene_summary(s.mass, s.radius, s.surface_type, s.fixity, mat.normal_stiffness,
-                                mat.shear_stiffness, mat.hertz_shear_modulus, sc.gravity,
-                                sc.cell.strain_rate, servo.max_strain_rate, bool(targets))
+        summary = scene_summary(s.mass, s.radius, s.surface_type, s.fixity,
+                                laws.time_step_stiffness(mat.tables), mat.hertz_shear_modulus,
+                                sc.gravity, sc.cell.strain_rate, servo.max_strain_rate,
+                                bool(targets))
         if not summary[8]:
             raise EngineError(f"a surface type lies outside 1 to {N_TYPES}: the scene is "
                               f"damaged")
@@ -1257,9 +1260,9 @@ class Simulation:
         else:
             plan.lubrication = None
         mat = sc.materials
-        plan.hertz = (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on \
-            else None
-        plan.pair_laws = np.stack((mat.normal_stiffness, mat.shear_stiffness, mat.friction))
+        plan.laws = laws.kernel_laws(
+            mat.tables,
+            (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on else None)
         plan.sorting = s.count >= SORT_FROM
         plan.alpha = sc.damping.mass_coefficient
         plan.beta = sc.damping.stiffness_coefficient
@@ -1301,9 +1304,9 @@ class Simulation:
         plan.args = (
             plan.numbers, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
             s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity, s.force,
-            s.moment, c.first, c.second, c.shear_force, c.normal_force, c.sliding, c.drift,
-            plan.pair_laws, cell.lengths, cell.strain_rate, sc.stress, plan.gravity,
-            plan.lubrication, plan.hertz, plan.walls, plan.threaded)
+            s.moment, c.first, c.second, c.history, c.drift, plan.laws, cell.lengths,
+            cell.strain_rate, sc.stress, plan.gravity, plan.lubrication, plan.walls,
+            plan.threaded)
         plan.entry = _step_entry(plan.args, False)
         plan.synced = False
 

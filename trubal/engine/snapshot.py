@@ -27,7 +27,8 @@ import zipfile
 
 import numpy as np
 
-from .dashpots import IMPLICIT as OLD_DASHPOT, VARIANTS as DASHPOT_VARIANTS
+from . import laws
+from .laws.dashpots import IMPLICIT as OLD_DASHPOT, VARIANTS as DASHPOT_VARIANTS
 from .state import (N_TYPES, TABLE, Cell, Contacts, Damping, Lubrication, Materials, Scene, Servo,
                     Spheres, Walls)
 
@@ -36,12 +37,19 @@ VERSION = 1
 
 _SPHERE_FIELDS = ("position", "velocity", "angular_velocity", "rotation", "radius", "mass",
                   "inertia", "size_type", "surface_type", "fixity", "force", "moment")
-_MATERIAL_FIELDS = ("radius", "density", "normal_stiffness", "shear_stiffness", "friction")
+# the contact laws' tables (laws.TABLES) follow radius and density; a law's optional table
+# is written only when it is not all zero, and a file without it loads with zeros
+_LAW_TABLES = tuple(t.name for t in laws.TABLES if not t.optional)
+_OPTIONAL_LAW_TABLES = tuple(t.name for t in laws.TABLES if t.optional)
+_MATERIAL_FIELDS = ("radius", "density") + _LAW_TABLES
 # written since HERTZ and WALL exist; a file without them loads with both off
 _OPTIONAL_MATERIAL_FIELDS = ("hertz_shear_modulus", "hertz_poisson")
 _WALL_ARRAYS = ("member", "position", "velocity", "x_velocity", "stress")
 _WALL_SCALARS = ("on", "gain", "normal_stress", "max_velocity", "servo")
-_CONTACT_FIELDS = ("start", "first", "second", "shear_force", "normal_force", "sliding", "drift")
+# the pairs' history, one array per field the laws declare (laws.HISTORY_FIELDS), between the
+# list and the drift; an optional field is written only when not all zero (as a table)
+_LIST_FIELDS = ("start", "first", "second")
+_CONTACT_FIELDS = _LIST_FIELDS + tuple(f.name for f in laws.HISTORY_FIELDS) + ("drift",)
 
 
 class SnapshotError(Exception):
@@ -77,10 +85,19 @@ def to_arrays(scene: Scene, extra: dict) -> dict:
         arrays["materials." + f] = getattr(scene.materials, f)
     for f in _OPTIONAL_MATERIAL_FIELDS:
         arrays["materials." + f] = getattr(scene.materials, f)
+    for f in _OPTIONAL_LAW_TABLES:
+        if np.any(scene.materials.tables[f] != 0.0):
+            arrays["materials." + f] = scene.materials.tables[f]
     for f in _WALL_ARRAYS:
         arrays["walls." + f] = getattr(scene.walls, f)
-    for f in _CONTACT_FIELDS:
-        arrays["contacts." + f] = getattr(scene.contacts, f)
+    c = scene.contacts
+    for f in _LIST_FIELDS:
+        arrays["contacts." + f] = getattr(c, f)
+    for f in laws.HISTORY_FIELDS:
+        v = getattr(c, f.name)
+        if not f.optional or np.any(v != 0.0):
+            arrays["contacts." + f.name] = np.ascontiguousarray(v).astype(f.dtype, copy=False)
+    arrays["contacts.drift"] = c.drift
     arrays["cell.lengths"] = scene.cell.lengths
     arrays["cell.strain_rate"] = scene.cell.strain_rate
     arrays["cell.reference_lengths"] = scene.cell.reference_lengths
@@ -306,9 +323,10 @@ _ARRAY_RULES = {
     "contacts.start": (_I, np.int64, ("K+1",)),
     "contacts.first": (_I, np.int64, ("P",)),
     "contacts.second": (_I, np.int64, ("P",)),
-    "contacts.shear_force": (_F, np.float64, ("P", 3)),
-    "contacts.normal_force": (_F, np.float64, ("P",)),
-    "contacts.sliding": (_U, np.uint8, ("P",)),
+    **{"contacts." + f.name: (_U if f.dtype == np.uint8 else _F, f.dtype,
+                              ("P", 3) if f.width == 3 else ("P",))
+       for f in laws.HISTORY_FIELDS},
+    **{"materials." + t: (_F, np.float64, (TABLE, TABLE)) for t in _OPTIONAL_LAW_TABLES},
     "contacts.drift": (_F, np.float64, ("D", 3)),
     "cell.lengths": (_F, np.float64, (3,)),
     "cell.strain_rate": (_F, np.float64, (4,)),
@@ -423,7 +441,7 @@ def _validate(a: dict, meta: dict, n: int):
         raise _Invalid(f"spheres.ident is not a numbering of the {n} spheres (0 to {n - 1}, "
                        f"each once)")
     # materials
-    for f in _MATERIAL_FIELDS + ("hertz_shear_modulus",):
+    for f in _MATERIAL_FIELDS + _OPTIONAL_LAW_TABLES + ("hertz_shear_modulus",):
         if "materials." + f in a:
             _within("materials." + f, a["materials." + f], 0.0, None, "not negative")
     if "materials.hertz_poisson" in a:
@@ -452,8 +470,10 @@ def _validate(a: dict, meta: dict, n: int):
             k = int(np.argmax((second >= k_count) | (second <= first)))
             raise _Invalid(f"pair {k} joins spheres {first[k]} and {second[k]}: a pair's "
                            f"second sphere lies after its first and below {k_count}")
-    for f in ("shear_force", "normal_force", "drift"):
-        _finite("contacts." + f, a["contacts." + f])
+    for f in laws.HISTORY_FIELDS:
+        if "contacts." + f.name in a and f.dtype != np.uint8:
+            _finite("contacts." + f.name, a["contacts." + f.name])
+    _finite("contacts.drift", a["contacts.drift"])
     _within("contacts.sliding", a["contacts.sliding"], 0, 1, "a sliding flag is 0 or 1")
     if cmeta["valid"] and a["contacts.drift"].shape[0] != n:
         raise _Invalid(f"contacts.drift is for {a['contacts.drift'].shape[0]} spheres, but the "
@@ -520,7 +540,12 @@ def _scene_from(a: dict, meta: dict) -> Scene:
     # (files written before large scenes were sorted in space hold spheres in the order made)
     spheres.ident = (a["spheres.ident"] if "spheres.ident" in a
                      else np.arange(n, dtype=np.int64))
-    materials = Materials(**{f: a["materials." + f] for f in _MATERIAL_FIELDS})
+    materials = Materials(radius=a["materials.radius"], density=a["materials.density"])
+    for f in _LAW_TABLES:
+        materials.tables[f] = a["materials." + f]
+    for f in _OPTIONAL_LAW_TABLES:
+        if "materials." + f in a:
+            materials.tables[f] = a["materials." + f]
     for f in _OPTIONAL_MATERIAL_FIELDS:
         if "materials." + f in a:
             setattr(materials, f, a["materials." + f])
@@ -528,9 +553,14 @@ def _scene_from(a: dict, meta: dict) -> Scene:
                   **{f: meta.get("walls", {})[f] for f in _WALL_SCALARS
                      if f in meta.get("walls", {})})
     cmeta = meta["contacts"]
-    contacts = Contacts(**{f: a["contacts." + f] for f in _CONTACT_FIELDS},
+    contacts = Contacts(**{f: a["contacts." + f] for f in _LIST_FIELDS},
+                        history=laws.new_history(a["contacts.first"].shape[0]),
+                        drift=a["contacts.drift"],
                         strain_since_build=float(cmeta["strain_since_build"]),
                         skin=float(cmeta["skin"]), valid=bool(cmeta["valid"]))
+    for f in laws.HISTORY_FIELDS:
+        if not f.optional or "contacts." + f.name in a:
+            setattr(contacts, f.name, a["contacts." + f.name])
     cell = Cell(a["cell.lengths"], a["cell.strain_rate"], float(meta["shear_step"]),
                 a["cell.reference_lengths"])
     return Scene(cell=cell, max_spheres=int(meta["max_spheres"]),

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dashpots import DEFAULT as DEFAULT_DASHPOT
+from . import laws
+from .laws.dashpots import DEFAULT as DEFAULT_DASHPOT
 
 N_TYPES = 5          # size types and surface types run 1..5
 TABLE = N_TYPES + 1  # tables are indexed by type directly
@@ -85,21 +86,35 @@ class Spheres:
         return int(at[0]) if at.size else -1
 
 
+def _table_property(name):
+    def get(self):
+        return self.tables[name]
+
+    def put(self, value):
+        self.tables[name] = np.asarray(value, dtype=np.float64)
+    return property(get, put, doc=f"the {name} table (per pair of surface types)")
+
+
 @dataclass
 class Materials:
-    """Per-type properties.  Pair tables are kept symmetric."""
+    """Per-type properties.  The contact laws' tables per pair of surface types (kept
+    symmetric) are in ``tables``, one for each that laws.TABLES declares, and read as
+    attributes too (``normal_stiffness``, ``friction``, ...)."""
     radius: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
     density: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
-    normal_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
-    shear_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
-    friction: np.ndarray = field(default_factory=lambda: np.zeros((TABLE, TABLE)))
     # HERTZ gmod poiss isize: solid shear modulus and Poisson's ratio per size type (0 = unset)
     hertz_shear_modulus: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
     hertz_poisson: np.ndarray = field(default_factory=lambda: np.zeros(TABLE))
+    tables: dict = field(default_factory=lambda: {t.name: np.zeros((TABLE, TABLE))
+                                                  for t in laws.TABLES})
 
     @property
     def hertz_on(self) -> bool:
         return bool(np.any(self.hertz_shear_modulus > 0.0))
+
+
+for _t in laws.TABLES:
+    setattr(Materials, _t.name, _table_property(_t.name))
 
 
 @dataclass
@@ -216,9 +231,9 @@ class Contacts:
     start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
     first: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     second: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    shear_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    normal_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    sliding: np.ndarray = field(default_factory=lambda: np.zeros(0, np.uint8))
+    # what each pair carries from step to step: laws.HISTORY_WIDTH columns, one field per
+    # law's declaration, read as attributes too (shear_force (P, 3), normal_force, sliding, ...)
+    history: np.ndarray = field(default_factory=lambda: laws.new_history(0))
     # displacement of each sphere since the list was built (fluctuating part)
     drift: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     strain_since_build: float = 0.0
@@ -234,7 +249,20 @@ class Contacts:
         """The carried forces belong to the listed pairs.  ``valid`` False only asks for a
         rebuild before the next step (after GENerate, VIScosity, ...); the forces of the last
         step are still there to be measured and printed."""
-        return self.normal_force.shape[0] == self.first.shape[0]
+        return self.history.shape[0] == self.first.shape[0]
+
+
+def _history_property(name):
+    def get(self):
+        return laws.history_field(self.history, name)
+
+    def put(self, value):
+        laws.history_field(self.history, name)[...] = value
+    return property(get, put, doc=f"the pairs' {name} (a view of their history)")
+
+
+for _f in laws.HISTORY_FIELDS:
+    setattr(Contacts, _f.name, _history_property(_f.name))
 
 
 @dataclass

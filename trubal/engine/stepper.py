@@ -18,7 +18,8 @@ import numpy as np
 
 from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
                       contact_pass_blocks, cross_contacts)
-from .dashpots import IMPLICIT
+from .laws import NORMAL
+from .laws.dashpots import IMPLICIT
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .motion import CHUNK, _advance_range, advance, advance_blocks, chunk_totals
@@ -139,16 +140,15 @@ def _strain_of_step(strain_rate, dt):
 def run_steps(max_steps, numbers,
               pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type,
               fixity, force, moment,
-              first, second, shear_force, normal_force, sliding, drift,
-              pair_laws, lengths, strain_rate, stress, gravity, lubrication, hertz=None,
-              walls=None, threaded=None):
+              first, second, history, drift, laws, lengths, strain_rate, stress, gravity,
+              lubrication, walls=None, threaded=None):
     """``numbers``: the run's numbers (RUN_* above: settings, the cell's scalars, the stats
-    this loop fills, the servo's targets); ``pair_laws``: the normal and shear stiffness and
-    friction tables, stacked; ``gravity``: None or the acceleration (3,); ``lubrication``:
+    this loop fills, the servo's targets); ``history``: the pairs' history
+    (laws.HISTORY_COLUMNS); ``laws``: the contact laws' tables and switches
+    (laws.kernel_laws); ``gravity``: None or the acceleration (3,); ``lubrication``:
     None or the tuple (viscosity, method, grid, params, lanes, work) of lubrication_pass.py
     (lanes: the number of threads that share the contact pass and the fluid's phase 1);
-    ``hertz``: None for the linear law, else (size_type, shear modulus per type, Poisson's
-    ratio per type) of contact_hertz; ``walls``: None, else (member, position, velocity, x
+    ``walls``: None, else (member, position, velocity, x
     velocity, stress, params) of walls.wall_update; ``threaded``: None for the serial passes,
     else the blocks and buffers (bounds, start, incoming_start, incoming, cross_slot,
     cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks and motion's
@@ -157,7 +157,6 @@ def run_steps(max_steps, numbers,
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
-    kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
     any_servo = False
     for k in range(servo_active.shape[0]):
         if servo_active[k]:
@@ -173,7 +172,7 @@ def run_steps(max_steps, numbers,
         count_prev = count_next = first[:0]
     if counting:
         for p in range(first.shape[0]):
-            if normal_force[p] > 0.0:
+            if history[p, NORMAL] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
     if threaded is not None and lubrication is None and walls is None:
@@ -182,9 +181,8 @@ def run_steps(max_steps, numbers,
         if blocks > 1 and blocks == numbers[RUN_THREADS]:
             return _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass,
                                inertia, step_per_mass, surface_type, fixity, force, moment,
-                               first, second, shear_force, normal_force, sliding, drift,
-                               pair_laws, lengths, strain_rate, stress, gravity, hertz,
-                               threaded, count_prev, count_next, any_servo)
+                               first, second, history, drift, laws, lengths, strain_rate,
+                               stress, gravity, threaded, count_prev, count_next, any_servo)
     if lubrication is not None:
         # per-pair results of phase 1 (the list does not change within this call); a dry
         # scene's kernel has none of this (numba drops a branch on an argument that is None)
@@ -208,10 +206,9 @@ def run_steps(max_steps, numbers,
             # the fluid's phase 1 runs beside the serial contact pass, on the other threads
             lub_eta, lub_method, lub_grid, lub_params, lub_lanes, lub_work = lubrication
             contact_and_pair_forces(
-                pos, vel, angvel, radius, surface_type, first, second,
-                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
                 dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                 lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
                 lub_geo, contact_result)
             n_c = int(contact_result[0])
@@ -219,20 +216,18 @@ def run_steps(max_steps, numbers,
             worst = contact_result[2]
         elif serial:
             n_c, n_s, worst = contact_pass(
-                pos, vel, angvel, radius, surface_type, first, second,
-                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
                 dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, hertz)
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
         else:
             (t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross, t_chunks,
              t_blocks, _) = threaded
             n_c, n_s, worst = contact_pass_blocks(
                 t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross,
-                pos, vel, angvel, radius, surface_type, first, second,
-                shear_force, normal_force, sliding, kn_table, ks_table, mu_table, beta,
+                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
                 dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
-                t_chunks, t_blocks, hertz)
+                t_chunks, t_blocks)
         if counting:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
@@ -296,9 +291,9 @@ SYNC_STATUS, SYNC_STEPS = N_BARRIER, N_BARRIER + 1
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, inertia,
-                step_per_mass, surface_type, fixity, force, moment, first, second, shear_force,
-                normal_force, sliding, drift, pair_laws, lengths, strain_rate, stress, gravity,
-                hertz, threaded, count_a, count_b, any_servo):
+                step_per_mass, surface_type, fixity, force, moment, first, second, history,
+                drift, laws, lengths, strain_rate, stress, gravity, threaded, count_a, count_b,
+                any_servo):
     """run_steps with a block per thread (no fluid, no walls): one parallel loop for the whole
     run instead of three a step, each thread its block's phases of the contact pass and its
     motion, the first thread the rest (the stress, the servo, the cell).  The threads meet at
@@ -313,15 +308,18 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
-    kn_table, ks_table, mu_table = pair_laws[0], pair_laws[1], pair_laws[2]
     n = pos.shape[0]
     # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its
     # own, another start of the threads)
     sync = np.empty(N_BARRIER + 2, np.int64)
     for k in range(N_BARRIER + 2):
         sync[k] = 0
+    # (numba's parallel loops cannot take a tuple within a tuple: laws is unpacked outside
+    # the loop and packed again inside)
+    tables, hertz_arrays, roll = laws
     for b in nb.prange(blocks):
         lead = b == 0
+        block_laws = (tables, hertz_arrays, roll)
         lo = bounds[b]
         hi = bounds[b + 1]
         count_prev = count_a
@@ -332,15 +330,13 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
         while steps < max_steps:
             shear_step = cell_scalars[CELL_SHEAR_STEP]
             cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius,
-                           surface_type, first, second, shear_force, normal_force, sliding,
-                           kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev,
-                           lengths, shear_step, strain_rate, dt, hertz)
+                           surface_type, first, second, history, block_laws, beta,
+                           dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
             barrier(sync, blocks)
             block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross, pos, vel,
-                       angvel, radius, surface_type, first, second, shear_force, normal_force,
-                       sliding, kn_table, ks_table, mu_table, beta, dashpot_mode, mass, count_prev,
-                       count_next, lengths, shear_step, strain_rate, dt, force, moment,
-                       chunk_sums, block_stats, hertz)
+                       angvel, radius, surface_type, first, second, history, block_laws, beta,
+                       dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                       strain_rate, dt, force, moment, chunk_sums, block_stats)
             if gravity is not None:      # a block's spheres have all their contacts now
                 add_gravity(force, mass, gravity, lo, hi)
             barrier(sync, blocks)

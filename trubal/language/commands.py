@@ -32,6 +32,8 @@ SPECS = [
     Spec("SHear", [P("aks"), P("isurf", I), P("jsurf", I)], usage="SHear aks isurf jsurf"),
     Spec("FRiction", [P("amu"), P("isurf", I), P("jsurf", I)],
          usage="FRiction amu isurf jsurf"),
+    Spec("ROLling", [P("mu_r"), P("isurf", I), P("jsurf", I)],
+         usage="ROLling mu_r isurf jsurf"),
     Spec("DAmping", [P("frac"), P("freq"), P("imass", I), P("istiff", I)],
          keywords={"DASHPOT": P("dashpot", T)},
          usage="DAmping frac freq imass istiff [DASHPOT implicit|ball|normal|increment]"),

@@ -5,7 +5,7 @@ with R* = Ri Rj / (Ri + Rj) and E* = G / (1 - nu) (two spheres of the same solid
     normal force   Fn = 4/3 E* sqrt(R*) overlap^(3/2)          (total form, as the linear law)
     contact radius a  = (3 Fn R* / (4 E*))^(1/3)  = sqrt(R* overlap)
     shear stiffness   ks = 4 G a / (2 - nu)  = 8 G* a with G* = G / (2 (2 - nu))
-The contact pass (contact.py) does the rest as for the linear law: the shear force is carried,
+The contact pass (contact.py, through laws.pair_law) does the rest as for the linear law: the shear force is carried,
 turned and incremented by -ks v_t dt, with
 ks taken from the current normal force (Mindlin's tangent stiffness at zero tangential
 load: no partial slip, no micro-slip softening), and capped at mu Fn.
@@ -19,6 +19,8 @@ Stiffness-proportional dashpots, when on, use the tangent stiffnesses dFn/d(over
 """
 import numba as nb
 import numpy as np
+
+from .base import Law
 
 
 @nb.njit(cache=True, inline="always")
@@ -43,3 +45,9 @@ def hertz_tangent_stiffness(gmod, poiss, rstar, fn):
     overlap = (fn / k) ** (2.0 / 3.0)
     a = np.sqrt(rstar * overlap)
     return 1.5 * k * np.sqrt(overlap), 4.0 * gmod * a / (2.0 - poiss)
+
+
+LAW = Law(
+    name="hertz",
+    description="Hertz-Mindlin normal and shear stiffness (per size type), Coulomb friction",
+)

@@ -16,6 +16,8 @@ normal, t in the tangent plane), a force on j of  -(cn n + g)  beside the spring
 """
 import numba as nb
 
+from .base import Law
+
 IMPLICIT, BALL, NORMAL, INCREMENT = 0, 1, 2, 3
 DEFAULT = NORMAL
 VARIANTS = {"implicit": IMPLICIT, "ball": BALL, "normal": NORMAL, "increment": INCREMENT}
@@ -64,3 +66,16 @@ def explicit_dashpot_load(mode, beta, kn, ks, dt, lightest_mass):
     if mode == NORMAL:
         return normal
     return max(normal, 3.5 * beta * ks * dt * 2.0 / lightest_mass)
+
+
+LAW = Law(
+    name="dashpots",
+    description="stiffness-proportional contact dashpots (the damping's stiffness part)",
+)
+
+
+@nb.njit(cache=True, inline="always")
+def implicit_share(count_i, count_j, mass_i, mass_j, dt):
+    """dt (Zi/mi + Zj/mj): the implicit dashpots' share of the two spheres' mass, from their
+    numbers of contacts in the last step (at least 1)."""
+    return (max(count_i, 1) / mass_i + max(count_j, 1) / mass_j) * dt
