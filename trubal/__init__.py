@@ -55,3 +55,24 @@ def _thread_wake_up():
 
 
 _thread_wake_up()
+
+
+def _concurrent_threading_layer():
+    """Ask numba for a threading layer that runs every part of a parallel loop at once.
+
+    The step loop runs a whole run as one parallel loop whose threads meet at barriers
+    (engine/stepper.py), which needs every part on a thread of its own: OpenMP and numba's
+    workqueue do that, TBB may queue two parts on one thread.  Numba's own order tries TBB
+    first, so on a machine where some other package installed libtbb every run fell back to a
+    parallel loop per phase (three thread starts a step).  Ours tries OpenMP, then workqueue,
+    then TBB; NUMBA_THREADING_LAYER or NUMBA_THREADING_LAYER_PRIORITY set by the user win."""
+    import os
+    import sys
+    if "NUMBA_THREADING_LAYER" in os.environ or "NUMBA_THREADING_LAYER_PRIORITY" in os.environ:
+        return
+    os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = "omp workqueue tbb"
+    if "numba" in sys.modules:   # numba read its settings already: tell it directly
+        sys.modules["numba"].config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
+
+
+_concurrent_threading_layer()

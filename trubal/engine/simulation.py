@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import laws, neighbors
+from . import effects, laws, neighbors
 from . import walls as wall_logic
 from .cycle_prep import save_state, scene_summary
 from .laws.dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
@@ -29,7 +29,7 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN
                       RUN_THREADS, STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
-                      STATUS_REBUILD, run_steps)
+                      STATUS_REBUILD, STATUS_UNCARRIED, STAT_LOOP, LOOP_BLOCKS, run_steps)
 
 DEFAULT_SEED = 10001
 # From this many spheres on, the contact pass runs over blocks of spheres, one per thread
@@ -243,7 +243,7 @@ class _Plan:
     __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "laws", "hertz_on",
                  "held", "gravity", "lubrication", "sorting", "scalars", "skin", "reach",
                  "fixity", "walls", "has_fixity", "step_per_mass", "threaded", "alpha", "beta",
-                 "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch")
+                 "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch", "effects")
 
     def __init__(self):
         self.at = None
@@ -1298,9 +1298,11 @@ class Simulation:
         # run_steps' arguments after the step count: the arrays are the scene's own, which
         # only a rebuild, a sort or a restore replaces (each refreshes the plan)
         cell, servo = sc.cell, sc.servo
+        plan.effects = self._effects(plan)
         plan.numbers[:RUN_THREADS] = (
             plan.dt, servo.gain, servo.max_strain_rate, servo.mode, plan.alpha, plan.beta,
-            plan.dashpot, plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT)
+            plan.dashpot, plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT,
+            plan.effects)
         plan.args = (
             plan.numbers, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
             s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity, s.force,
@@ -1309,6 +1311,40 @@ class Simulation:
             plan.threaded)
         plan.entry = _step_entry(plan.args, False)
         plan.synced = False
+
+    def _effects(self, plan):
+        """The effects this run carries (effects.py), as the step loops read them."""
+        sc = self.scene
+        rates = sc.cell.strain_rate
+        on = ["contacts"]
+        if plan.beta > 0.0:
+            on.append("dashpots")
+        if plan.laws[2] is not None:
+            on.append("rolling")
+        if plan.alpha > 0.0:
+            on.append("mass damping")
+        if plan.gravity is not None:
+            on.append("gravity")
+        if plan.has_fixity:
+            on.append("fixity")
+        if plan.targets:
+            on.append("servo")
+        if rates[0] != 0.0 or rates[1] != 0.0 or rates[2] != 0.0 or rates[3] != 0.0:
+            on.append("strain")
+        if plan.walls is not None:
+            on.append("walls")
+        if plan.lubrication is not None:
+            on.append("lubrication")
+        return effects.mask(on)
+
+    @property
+    def last_loop(self):
+        """Which step loop ran the last Cycle: "phases" (stepper.run_steps) or "blocks"
+        (stepper._run_blocks), None before any."""
+        plan = self._plan
+        if plan is None:
+            return None
+        return "blocks" if plan.stats[STAT_LOOP] == LOOP_BLOCKS else "phases"
 
     def _run_chunk(self, plan, count):
         """Run ``count`` steps (fewer when the state goes wrong) with the list rebuilt where
@@ -1332,6 +1368,9 @@ class Simulation:
             done += steps
             sc.cycle += steps
             cell.shear_step, sc.time, c.strain_since_build = scalars.tolist()
+            if status == STATUS_UNCARRIED:      # pragma: no cover (a bug, not a user's)
+                raise RuntimeError(f"a step loop was given effects it does not carry: "
+                                   f"{effects.names(plan.effects)}")
             if status != STATUS_REBUILD:     # done, or gone wrong
                 return done, status
             self.rebuild_contacts()

@@ -18,6 +18,7 @@ import numpy as np
 
 from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
                       contact_pass_blocks, cross_contacts)
+from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL
 from .laws.dashpots import IMPLICIT
 from .gravity import add_gravity
@@ -34,6 +35,7 @@ STATUS_REBUILD = 1
 STATUS_NONFINITE = 2
 STATUS_OVERLAP = 3
 STATUS_CELL = 4      # a cell width stopped being finite and positive
+STATUS_UNCARRIED = 5  # an effect is on that this loop does not carry (effects.py): a bug
 
 # indices into the `cell_scalars` array
 CELL_SHEAR_STEP, CELL_TIME, CELL_STRAIN_SINCE_BUILD = 0, 1, 2
@@ -44,19 +46,23 @@ STAT_LUB_PAIRS, STAT_LUB_CAP, STAT_LUB_OUT, STAT_LUB_IMPLICIT = 3, 4, 5, 6
 # steps in which a servo-driven rate jumped from one limit (+-edmax) to the other: hunting
 STAT_SERVO_SWINGS = 7
 STAT_KINETIC = 8     # kinetic energy after the last step (relative to the strain field)
-N_STATS = 9
+STAT_LOOP = 9        # which loop ran the last call: LOOP_PHASES or LOOP_BLOCKS
+N_STATS = 10
+LOOP_PHASES, LOOP_BLOCKS = 0, 1
 # The run's numbers, one float array: numba unboxes every argument of every call, and one array
 # instead of eleven scalars and four small arrays saves about 1 us of each `c 1`.  Settings
 # first (flags as 0/1), then the cell's scalars (CELL_* within), the stats (STAT_* within),
 # the servo's target values and which of them are active (0/1, in SERVO_NAMES' order), and
 # room for the step's stress sum (3 x 3).
 (RUN_DT, RUN_SERVO_GAIN, RUN_SERVO_MAX_RATE, RUN_SERVO_MODE, RUN_ALPHA, RUN_BETA,
- RUN_DASHPOT, RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT) = range(12)
+ RUN_DASHPOT, RUN_HAS_FIXITY, RUN_PLANAR, RUN_SKIN, RUN_REACH, RUN_OVERLAP_LIMIT,
+ RUN_EFFECTS) = range(13)
+# (RUN_EFFECTS: the effects that are on, a bit each: effects.mask)
 # numba's thread count for this call (set by the caller: read inside compiled code, numba's
 # own count would keep this loop out of the kernel cache); blocks run as one parallel loop
 # only when there is a thread for each (_run_blocks)
-RUN_THREADS = 12
-RUN_CELL = 13
+RUN_THREADS = 13
+RUN_CELL = 14
 RUN_STATS = RUN_CELL + 3
 RUN_SERVO_VALUES = RUN_STATS + N_STATS
 RUN_SERVO_ACTIVE = RUN_SERVO_VALUES + N_SERVO
@@ -157,6 +163,9 @@ def run_steps(max_steps, numbers,
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
+    on = int(numbers[RUN_EFFECTS])
+    if on & ~PHASES_CARRY:
+        return 0, STATUS_UNCARRIED
     any_servo = False
     for k in range(servo_active.shape[0]):
         if servo_active[k]:
@@ -175,8 +184,11 @@ def run_steps(max_steps, numbers,
             if history[p, NORMAL] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
-    if threaded is not None and lubrication is None and walls is None:
-        # a block per thread: the whole run in one parallel loop (threads meet at barriers)
+    # a block per thread: the whole run in one parallel loop (threads meet at barriers), when
+    # that loop carries every effect that is on (the None tests only spare compiling it for
+    # scenes it never runs)
+    if threaded is not None and lubrication is None and walls is None \
+            and not on & ~BLOCKS_CARRY:
         blocks = threaded[0].shape[0] - 1
         if blocks > 1 and blocks == numbers[RUN_THREADS]:
             return _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass,
@@ -192,6 +204,7 @@ def run_steps(max_steps, numbers,
         lub_st = np.empty(npairs, np.int64)
         lub_geo = np.empty((npairs, 9))
         contact_result = np.zeros(3)
+    stats[STAT_LOOP] = LOOP_PHASES
     # one block (one thread) runs the serial pass itself, with the same bits
     serial = threaded is None or threaded[0].shape[0] == 2
     steps = 0
@@ -308,6 +321,9 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
+    if int(numbers[RUN_EFFECTS]) & ~BLOCKS_CARRY:
+        return 0, STATUS_UNCARRIED
+    stats[STAT_LOOP] = LOOP_BLOCKS
     n = pos.shape[0]
     # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its
     # own, another start of the threads)
