@@ -1,8 +1,13 @@
-"""docs/history.md lists every column of the history file, in order, with a unit and a meaning."""
+"""The registry of output quantities (trubal.quantities) is what the history file writes and what
+docs/history.md lists: every column, in order, with its unit and its meaning."""
+import csv
 from pathlib import Path
 
+from trubal import quantities
 from trubal.history import COLUMNS
+from trubal.quantities import QUANTITIES
 from trubal.session import Options, Session
+from helpers import small_deck
 
 PAGE = Path(__file__).resolve().parent.parent / "docs" / "history.md"
 
@@ -16,18 +21,43 @@ def table():
     return rows
 
 
-def test_the_page_lists_every_column_in_order():
-    rows = table()
-    assert [name.strip("`") for name, _unit, _meaning in rows] == COLUMNS
-    for name, unit, meaning in rows:
-        assert unit and len(meaning) > 5, name
+def test_the_page_lists_the_registry_in_order():
+    """A column added to (or changed in) the registry without its line on the page fails
+    here; `python -m trubal.quantities` prints the table to paste."""
+    assert table() == [[f"`{q.name}`", q.unit, q.description] for q in QUANTITIES]
+    assert quantities.markdown_table() in PAGE.read_text()
+    for q in QUANTITIES:
+        assert q.unit and len(q.description) > 5, q.name
 
 
 def test_the_columns_are_those_of_a_written_history(tmp_path):
     s = Session(options=Options(workdir=str(tmp_path)), history_name="h.history.csv")
     s.execute("start 10 10 10 0 10 0")
     s.close()
-    assert (tmp_path / "h.history.csv").read_text().splitlines()[0].split(",") == COLUMNS
+    header = (tmp_path / "h.history.csv").read_text().splitlines()[0].split(",")
+    assert header == COLUMNS == [q.name for q in QUANTITIES]
+
+
+def test_a_row_holds_what_the_registry_computes_from_the_measures(tmp_path):
+    """Each value of a PRint row is its quantity's computation from Simulation.measure(),
+    written in full precision (a loaded assembly: the numbers are not trivial)."""
+    s = Session(options=Options(workdir=str(tmp_path), history_every=10 ** 6),
+                history_name="h.history.csv")
+    for line in (small_deck() + "grid 0 0 -1e-3 0 0 0\nc 40\npr s\n").splitlines():
+        s.execute(line)
+    m = s.sim.measure()          # PRint changes nothing: the numbers of its row
+    s.close()
+    rows = list(csv.DictReader(open(tmp_path / "h.history.csv")))
+    row = rows[-1]
+    assert row["source"] == "print" and m["contacts"] > 0 and m["s33"] < 0.0
+    for q in QUANTITIES:
+        want = q.value(dict(m, source="print"))
+        if q.name == "source":
+            assert row[q.name] == want
+        else:
+            assert float(row[q.name]) == float(want), q.name
+    assert float(row["shear_strain"]) == 2.0 / 3.0 * (m["e33"] - 0.5 * (m["e11"] + m["e22"]))
+    assert float(row["shear_strain"]) != 0.0
 
 
 def test_the_readme_points_to_the_page():

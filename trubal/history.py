@@ -1,20 +1,19 @@
 """The history file: one CSV row at a regular cycle interval and one at every PRint.
 
-The columns (COLUMNS), their units and meanings are listed in docs/history.md; a test holds that
-page to COLUMNS.  TRUBAL's sign convention: tension positive, so compression is negative.
+The columns, their units, meanings and computations are the registry of output quantities
+(``trubal.quantities``); COLUMNS is its list of names, and docs/history.md its table (a test
+holds the page to the registry).  TRUBAL's sign convention: tension positive, so compression
+is negative.
 """
 from __future__ import annotations
 
 import csv
 import io
 
+from . import quantities
 from .outfile import OutputFile
 
-COLUMNS = ["cycle", "time", "s11", "s22", "s33", "s12", "s23", "s31", "mean_stress", "deviator",
-           "e11", "e22", "e33", "volumetric_strain", "shear_strain", "porosity", "coordination",
-           "coordination_mechanical", "coordination_loaded", "rattlers", "sliding_fraction",
-           "constraint_ratio", "kinetic_energy", "unbalanced_force", "contacts", "ed11", "ed22",
-           "ed33", "source"]
+COLUMNS = quantities.COLUMNS
 
 
 class History:
@@ -40,11 +39,10 @@ class History:
         self._fh.write(self._line.getvalue())
 
     def record(self, m: dict, source: str):
-        m = dict(m)
-        m["shear_strain"] = 2.0 / 3.0 * (m["e33"] - 0.5 * (m["e11"] + m["e22"]))
-        m["source"] = source
-        self._write([m[c] if isinstance(m[c], (int, str)) else repr(float(m[c]))
-                     for c in COLUMNS])
+        """A row from Simulation.measure()'s dict ``m``; ``source`` is 'cycle' or 'print'.
+        Whole numbers and text as they are, every other number in full precision (repr)."""
+        self._write([v if isinstance(v, (int, str)) else repr(float(v))
+                     for v in quantities.row(m, source)])
         self.rows += 1
 
     def flush(self):
