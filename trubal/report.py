@@ -1,4 +1,8 @@
-"""Text for the PRint items.  Reads the simulation; never changes it."""
+"""Text for the PRint items.  Reads the simulation; never changes it.
+
+The quantities the history also records are written with the words and formats of their
+entries in the registry (``trubal.quantities``: ``shown`` gives words and value, ``value`` the
+value alone where PRint words the line its own way)."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,6 +10,7 @@ import numpy as np
 from .engine.dashpots import NAMES as DASHPOT_NAMES
 from .engine.measure import LOADED_FRACTION, QUASI_STATIC_INERTIAL
 from .engine.periodic import branch_vector
+from .quantities import shown, value
 
 
 def _window_mask(sim, window):
@@ -25,8 +30,8 @@ def grid(sim, m) -> str:
         f"   volume {c.volume:.6g}",
         f"  strain rates   ed11 {c.strain_rate[0]:.4e}  ed22 {c.strain_rate[1]:.4e}  "
         f"ed33 {c.strain_rate[2]:.4e}  ed12 {c.strain_rate[3]:.4e}",
-        f"  strains        e11 {m['e11']:.5e}  e22 {m['e22']:.5e}  e33 {m['e33']:.5e}  "
-        f"volumetric {m['volumetric_strain']:.5e}",
+        f"  strains        {shown(m, 'e11')}  {shown(m, 'e22')}  {shown(m, 'e33')}  "
+        f"volumetric {value(m, 'volumetric_strain')}",
         f"  shear step     {c.shear_step:.6g} (x shift of the images across the y faces)",
     ])
 
@@ -36,17 +41,16 @@ def info(sim, m) -> str:
     dt = sim.time_step()
     lines = [
         "--- info ---",
-        f"  cycle {sc.cycle}   time {sc.time:.6g}   time step "
+        f"  {shown(m, 'cycle')}   {shown(m, 'time')}   time step "
         + (f"{dt:.5g} ({sc.time_step_fraction:g} of critical {sim.critical_time_step():.5g})"
            if np.isfinite(dt) else "undefined (no spheres or stiffness yet)"),
-        f"  spheres {m['spheres']} (limit {sc.max_spheres})   contacts {m['contacts']}   "
-        f"coordination {m['coordination']:.4f}   sliding fraction {m['sliding_fraction']:.4f}",
-        f"  coordination without {m['rattlers']} rattlers {m['coordination_mechanical']:.4f}   "
-        f"of contacts above {LOADED_FRACTION:g} of the mean force "
-        f"{m['coordination_loaded']:.4f}",
-        f"  porosity {m['porosity']:.5f}   constraint ratio {m['constraint_ratio']:.4f}   "
-        f"kinetic energy {m['kinetic_energy']:.5e}   unbalanced force ratio "
-        f"{m['unbalanced_force']:.4e}",
+        f"  spheres {m['spheres']} (limit {sc.max_spheres})   {shown(m, 'contacts')}   "
+        f"{shown(m, 'coordination')}   {shown(m, 'sliding_fraction')}",
+        f"  coordination without {value(m, 'rattlers')} rattlers "
+        f"{value(m, 'coordination_mechanical')}   of contacts above {LOADED_FRACTION:g} of the "
+        f"mean force {value(m, 'coordination_loaded')}",
+        f"  {shown(m, 'porosity')}   {shown(m, 'constraint_ratio')}   "
+        f"{shown(m, 'kinetic_energy')}   {shown(m, 'unbalanced_force')}",
         _inertial_line(sim),
         f"  servo gain {sc.servo.gain:g}  edmax {sc.servo.max_strain_rate:g}  mode "
         f"{sc.servo.mode}   damping " + (
@@ -123,9 +127,9 @@ def _extra_info(sim):
 def stress(sim, m) -> str:
     return "\n".join([
         "--- stress (tension positive) ---",
-        f"  s11 {m['s11']:.6e}  s22 {m['s22']:.6e}  s33 {m['s33']:.6e}",
-        f"  s12 {m['s12']:.6e}  s23 {m['s23']:.6e}  s31 {m['s31']:.6e}",
-        f"  mean {m['mean_stress']:.6e}   deviator s33-(s11+s22)/2 {m['deviator']:.6e}",
+        f"  {shown(m, 's11')}  {shown(m, 's22')}  {shown(m, 's33')}",
+        f"  {shown(m, 's12')}  {shown(m, 's23')}  {shown(m, 's31')}",
+        f"  mean {value(m, 'mean_stress')}   deviator s33-(s11+s22)/2 {value(m, 'deviator')}",
     ])
 
 
@@ -224,7 +228,7 @@ def memory_map(sim, m) -> str:
     return "\n".join([
         "--- memory map ---",
         f"  spheres {s.count} of {sc.max_spheres} allowed by Start ({nbytes / 1024:.1f} KiB)",
-        f"  neighbour pairs {c.count}, contacts {m['contacts']} ({cbytes / 1024:.1f} KiB)",
+        f"  neighbour pairs {c.count}, {shown(m, 'contacts')} ({cbytes / 1024:.1f} KiB)",
         f"  bytes per sphere, contact table included: "
         f"{(nbytes + cbytes) / max(s.count, 1):.0f}",
     ])
