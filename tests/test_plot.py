@@ -157,6 +157,96 @@ def test_a_history_from_another_version_still_plots(history, tmp_path):
         x, y = _labelled_lines(fig.axes[0])[0].get_data()
         np.testing.assert_allclose(y, -want["deviator"], rtol=1e-9, atol=1e-9)
     assert "kinetic_energy" not in load_history(older)
-    broken = _rewrite(history, tmp_path / "broken.history.csv", drop=("s33",))
-    with pytest.raises(PlotError, match="columns missing: s33"):
-        load_history(broken)
+
+
+def test_a_history_without_a_drawn_column_plots_what_it_has(history, tmp_path):
+    """An older history that lacks a column a figure draws: the curves that need it are left
+    out, their empty panel says which column, and a note names the file and the column."""
+    older = _rewrite(history, tmp_path / "older.history.csv", drop=("s33", "constraint_ratio"))
+    h = load_history(older)
+    assert "s33" not in h and "constraint_ratio" not in h and "s11" in h
+    notes = []
+    fig = plot_histories([older], tmp_path / "older.png", notes=notes)
+    assert (tmp_path / "older.png").read_bytes().startswith(PNG_MAGIC)
+    ax_q, ax_p, ax_v, ax_c = fig.axes
+    # q needs s33: (a) and (c) are empty and say why; (b) and (d) are drawn from what is there
+    assert [len(_labelled_lines(ax)) for ax in fig.axes] == [0, 0, 1, 1]
+    for ax in (ax_q, ax_p):
+        assert any("not in the history" in t.get_text() and "s33" in t.get_text()
+                   for t in ax.texts)
+    want = load_history(history)
+    x, y = _labelled_lines(ax_v)[0].get_data()
+    np.testing.assert_allclose(y, -100.0 * want["volumetric_strain"])
+    x, y = _labelled_lines(ax_c)[0].get_data()
+    np.testing.assert_array_equal(y, want["coordination"])
+    assert len(notes) == 1
+    assert str(older) in notes[0] and "s33, constraint_ratio" in notes[0]
+    assert "(a), (c), (d)" in notes[0]
+    # the same file beside a complete one: the complete one draws every panel, the note
+    # names only the older file
+    notes = []
+    fig = plot_histories([history, older], None, notes=notes)
+    assert [len(_labelled_lines(ax)) for ax in fig.axes] == [1, 1, 2, 3]
+    assert len(notes) == 1 and str(older) in notes[0] and str(history) not in notes[0]
+    # a complete history gives no note
+    notes = []
+    plot_histories([history], None, kind="compaction", notes=notes)
+    assert notes == []
+    # compaction: the panel of the missing column is empty, the others drawn
+    sparse = _rewrite(history, tmp_path / "sparse.history.csv", drop=("porosity",
+                                                                         "unbalanced_force"))
+    notes = []
+    fig = plot_histories([sparse], None, kind="compaction", notes=notes)
+    assert [len(_labelled_lines(ax)) for ax in fig.axes] == [1, 0, 1, 0]
+    assert "porosity, unbalanced_force" in notes[0] and "(b), (d)" in notes[0]
+
+
+def test_the_command_notes_what_an_older_history_lacks(history, tmp_path):
+    older = _rewrite(history, tmp_path / "older.history.csv", drop=("coordination",))
+    out = tmp_path / "older.png"
+    r = CliRunner().invoke(plot_command, [str(older), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes().startswith(PNG_MAGIC)
+    assert f"note: {older} has no column coordination" in r.output
+    assert "panel (d) drawn without it" in r.output and f"wrote {out}" in r.output
+    r = CliRunner().invoke(plot_command, [str(history), "-o", str(out)])
+    assert r.exit_code == 0 and "note:" not in r.output
+
+
+def test_columns_named_on_the_command_line(history, tmp_path):
+    """--column draws history columns against the cycle, labelled from the registry; a
+    column asked for that a history lacks is an error naming the file and the column."""
+    from trubal.quantities import BY_NAME
+    out = tmp_path / "cols.png"
+    fig = plot_histories([history], out, columns=["coordination_loaded", "s33", "rattlers"])
+    assert out.read_bytes().startswith(PNG_MAGIC)
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        BY_NAME["coordination_loaded"].axis_label(), "s33 [stress]", "rattlers [count]"]
+    h = load_history(history)
+    x, y = _labelled_lines(fig.axes[1])[0].get_data()
+    np.testing.assert_array_equal(x, h["cycle"])
+    np.testing.assert_array_equal(y, h["s33"])       # as written: tension positive
+    older = _rewrite(history, tmp_path / "older.history.csv", drop=("rattlers",))
+    plot_histories([older], None, columns=["s33"])    # it has that one
+    with pytest.raises(PlotError, match=r"older.history.csv: the history has no column "
+                                        r"rattlers .*leave out --column rattlers"):
+        plot_histories([history, older], None, columns=["s33", "rattlers"])
+    # a column a newer trubal wrote can be asked for by name
+    newer = _rewrite(history, tmp_path / "newer.history.csv", extra="rolling_moment")
+    fig = plot_histories([newer], None, columns=["rolling_moment"])
+    assert list(_labelled_lines(fig.axes[0])[0].get_data()[1]) == [1.5] * len(h["cycle"])
+    with pytest.raises(PlotError, match="--column nonsense: no such history column"):
+        plot_histories([history], None, columns=["nonsense"])
+    with pytest.raises(PlotError, match="source column is text"):
+        plot_histories([history], None, columns=["source"])
+    with pytest.raises(PlotError, match="leave out --kind compaction"):
+        plot_histories([history], None, kind="compaction", columns=["s33"])
+    with pytest.raises(PlotError, match="needs the columns"):
+        plot_histories([history], None, kind="columns")
+    runner = CliRunner()
+    r = runner.invoke(plot_command, [str(history), "-o", str(out), "--column", "porosity",
+                                     "--column", "e33"])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(plot_command, [str(older), "-o", str(out), "--column", "rattlers"])
+    assert r.exit_code == 1 and "has no column rattlers" in r.output
+    assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
