@@ -120,8 +120,9 @@ def test_ctrl_c_at_the_prompt_stops_a_probe(tmp_path, capsys):
     import os
     import signal
     from trubal import repl
+    from trubal.lines import Interrupt
 
-    class SignalAtFirstPoll(repl._Interrupt):
+    class SignalAtFirstPoll(Interrupt):
         sent = False
 
         def __call__(self):

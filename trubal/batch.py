@@ -11,27 +11,15 @@ import os
 import signal
 import sys
 
-from .engine.simulation import EngineError, InstabilityError
-from .language.commands import UnknownCommand
-from .language.parameters import substitute
+from .engine.simulation import InstabilityError
 from .language.syntax import InputError, shown
-from .session import Options, Session, SessionError, StopSession
+from .lines import Interrupt, LineLoop
+from .session import Options, Session
 
 EXIT_OK = 0
 EXIT_ERROR = 2          # a line in a deck was wrong, or a file could not be read
 EXIT_UNSTABLE = 3       # the run stopped because it became numerically unstable
 EXIT_INTERRUPTED = 130  # Ctrl-C or SIGTERM: an emergency snapshot was written
-
-
-class _Interrupt:
-    def __init__(self):
-        self.flag = False
-
-    def __call__(self):
-        return self.flag
-
-    def handler(self, signum, frame):
-        self.flag = True
 
 
 def run_deck(path: str, strict=False, options: Options | None = None, out=None, err=None,
@@ -48,49 +36,54 @@ def run_deck(path: str, strict=False, options: Options | None = None, out=None, 
     except OSError as e:
         print(f"{path}: error: cannot read the deck: {e.strerror}", file=err)
         return EXIT_ERROR
-    stop = _Interrupt()
+    stop = Interrupt()
     session = Session(out, err, options, history_name=f"{name}.history.csv", interrupt=stop,
                       progress=progress)
-    old = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    loop = DeckLoop(session, path, strict, err, parameters or {}, used)
+    with stop.catching((signal.SIGINT, signal.SIGTERM)):
         try:
-            old[sig] = signal.signal(sig, stop.handler)
-        except ValueError:   # not the main thread
-            pass
-    try:
-        for number, line in enumerate(lines, start=1):
-            where = f"{path}:{number}"
-            try:
-                if "$" in line:
-                    line = substitute(line, parameters or {}, used)
-                session.execute(line)
-            except UnknownCommand as e:
-                if strict:
-                    print(e.format(where), file=err)
-                    return EXIT_ERROR
-                print(e.format(where).replace(": error:", ": warning:", 1)
-                      + "\n  (line skipped)", file=err)
-            except InputError as e:
-                print(e.format(where), file=err)
-                return EXIT_ERROR
-            except InstabilityError as e:
-                print(f"{where}: error: {e}", file=err)
-                return EXIT_UNSTABLE
-            except (SessionError,) as e:
-                print(e.format(where), file=err)
-                return EXIT_ERROR
-            except EngineError as e:
-                print(f"{where}: error: {e}{_engine_context(line)}", file=err)
-                return EXIT_ERROR
-            except StopSession:
-                break
-            if stop.flag:
-                return _emergency(session, path, name, where, err)
+            return loop.run(lines, path)
+        finally:
+            session.close()
+
+
+class DeckLoop(LineLoop):
+    """A batch deck's lines: the first error ends the run with its exit code; an interrupt
+    (SIGINT, SIGTERM) writes the emergency snapshot beside the deck."""
+
+    def __init__(self, session, path, strict, err, parameters, used):
+        super().__init__(session, parameters, used)
+        self.path = path
+        self.strict = strict
+        self.err = err
+
+    def unknown(self, e, where):
+        if self.strict:
+            print(e.format(where), file=self.err)
+            return EXIT_ERROR
+        print(self.skipped(e, where), file=self.err)
+        return self.after(None, where)
+
+    def refused(self, e, where):
+        print(e.format(where), file=self.err)
+        return EXIT_ERROR
+
+    def engine_error(self, e, where, text):
+        if isinstance(e, InstabilityError):
+            print(f"{where}: error: {e}", file=self.err)
+            return EXIT_UNSTABLE
+        print(f"{where}: error: {e}{_engine_context(text)}", file=self.err)
+        return EXIT_ERROR
+
+    def stopped(self):
         return EXIT_OK
-    finally:
-        session.close()
-        for sig, h in old.items():
-            signal.signal(sig, h)
+
+    def interrupted(self, where):
+        name = os.path.splitext(os.path.basename(self.path))[0]
+        return _emergency(self.session, self.path, name, where, self.err)
+
+    def finished(self):
+        return EXIT_OK
 
 
 def _engine_context(line):

@@ -25,10 +25,10 @@ import re
 import signal
 import sys
 
-from .engine.simulation import EngineError
 from .language.commands import BY_NAME, NAMES, SPECS, parse_line
 from .language.syntax import InputError, matches, resolve, tokenize
-from .session import Options, Session, SessionError, StopSession
+from .lines import Interrupt, LineLoop
+from .session import Options, Session, StopSession
 
 PROMPT = "trubal> "
 # what may come before a problem exists
@@ -186,50 +186,57 @@ STYLE = {"command": "bold ansiblue", "keyword": "ansimagenta", "number": "ansigr
 
 # ----- running lines ---------------------------------------------------------------------
 
-class _Interrupt:
-    """The Session's interrupt: set by SIGINT while a Cycle, CALL or PRObe runs."""
+class PromptLoop(LineLoop):
+    """The REPL's lines: every error is printed on stderr and the session goes on (``failed``
+    says whether one did).  SIGINT sets the interrupt while a Cycle, CALL or PRObe runs, which
+    stop at a step boundary; during any other command it interrupts at once.  Stop raises
+    StopSession to the caller, which decides whether to leave."""
 
-    def __init__(self):
-        self.flag = False
+    LONG_RUNNING = ("Cycle", "CALL", "PRObe")
 
-    def __call__(self):
-        return self.flag
+    def __init__(self, session: Session, stop: Interrupt):
+        super().__init__(session)
+        self.stop = stop
+        self.failed = False
+
+    def execute(self, text):
+        self.stop.flag = False
+        cmd = parse_line(text)
+        if cmd is None:
+            return None
+        signals = (signal.SIGINT,) if cmd.name in self.LONG_RUNNING else ()
+        try:
+            with self.stop.catching(signals):
+                return self.session.execute(text)
+        finally:
+            sys.stdout.flush()
+
+    def refused(self, e, where):
+        self._error(e.format(where))
+
+    def engine_error(self, e, where, text):
+        self._error(f"{where}: error: {e}")
+
+    def keyboard_interrupt(self, where):
+        self._error(f"{where}: interrupted")
+
+    def stopped(self):
+        raise
+
+    def interrupted(self, where):
+        return None          # the Cycle, CALL or PRObe said so; the session goes on
+
+    def _error(self, text):
+        print(text, file=sys.stderr)
+        self.failed = True
 
 
-def run_line(session: Session, line: str, stop: _Interrupt, where="<prompt>") -> bool:
+def run_line(session: Session, line: str, stop: Interrupt, where="<prompt>") -> bool:
     """Carry out one line; print any error on stderr.  False when the line failed.
     Raises StopSession for Stop."""
-    stop.flag = False
-    try:
-        cmd = parse_line(line)
-    except InputError as e:
-        print(e.format(where), file=sys.stderr)
-        return False
-    if cmd is None:
-        return True
-    long_running = cmd.name in ("Cycle", "CALL", "PRObe")
-    old = None
-    if long_running:
-        def handler(signum, frame):
-            stop.flag = True
-        try:
-            old = signal.signal(signal.SIGINT, handler)
-        except ValueError:        # not the main thread
-            old = None
-    try:
-        session.execute(line)
-        return True
-    except (InputError, SessionError) as e:
-        print(e.format(where), file=sys.stderr)
-    except EngineError as e:
-        print(f"{where}: error: {e}", file=sys.stderr)
-    except KeyboardInterrupt:
-        print(f"{where}: interrupted", file=sys.stderr)
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
-        sys.stdout.flush()
-    return False
+    loop = PromptLoop(session, stop)
+    loop.line(line, where)
+    return not loop.failed
 
 
 def run_repl(stdin=None) -> int:
@@ -241,16 +248,15 @@ def run_repl(stdin=None) -> int:
 
 def _plain(stdin) -> int:
     from .progress import CycleProgress
-    stop = _Interrupt()
+    stop = Interrupt()
     session = Session(interrupt=stop, progress=CycleProgress())
-    failed = False
+    loop = PromptLoop(session, stop)
     try:
-        for number, line in enumerate(stdin, start=1):
-            try:
-                ok = run_line(session, line.rstrip("\n"), stop, where=f"<stdin>:{number}")
-            except StopSession:
-                break
-            failed = failed or not ok
+        try:
+            loop.run((line.rstrip("\n") for line in stdin), "<stdin>")
+        except StopSession:
+            pass
+        failed = loop.failed
         if session.unsaved and session.sim is not None:
             print("note: the problem had changes that were not saved (SAve writes them)",
                   file=sys.stderr)
@@ -267,9 +273,10 @@ def _interactive() -> int:
     from . import __version__
     from .progress import CycleProgress
 
-    stop = _Interrupt()
+    stop = Interrupt()
     session = Session(options=Options(interactive=True), interrupt=stop,
                       progress=CycleProgress())
+    loop = PromptLoop(session, stop)
     try:
         history = FileHistory(history_path())
     except OSError:
@@ -291,7 +298,7 @@ def _interactive() -> int:
                     break
                 continue
             try:
-                run_line(session, line, stop)
+                loop.line(line, "<prompt>")
             except StopSession:
                 if _may_leave(prompt, session):
                     break

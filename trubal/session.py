@@ -764,27 +764,10 @@ class Session:
         except OSError as e:
             raise SessionError(f"cannot read {shown_path(name)}: {e.strerror}", "check the file name"
                                ) from None
+        from .lines import CallLoop
         self.call_depth = depth + 1
         try:
-            for number, line in enumerate(lines, start=1):
-                where = f"{name}:{number}"
-                try:
-                    result = self.execute(line)
-                except UnknownCommand as e:
-                    self.warn(e.format(where).replace(": error:", ": warning:", 1)
-                              + "\n  (line skipped)")
-                    continue
-                except (InputError, SessionError) as e:
-                    token = getattr(e, "token", None)
-                    at = f":{token.column}" if token is not None else ""
-                    raise SessionError(f"{where}{at}: {e.message}", e.suggestion or
-                                       getattr(e, "expected", "")) from None
-                except StopSession:
-                    return
-                if getattr(result, "interrupted", False) or (self.interrupt and
-                                                             self.interrupt()):
-                    self.warn(f"{where}: CALL {name} interrupted; the lines after it are not run")
-                    return
+            CallLoop(self, name).run(lines, name)
         finally:
             self.call_depth = depth
 
