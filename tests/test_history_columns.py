@@ -23,11 +23,29 @@ def table():
 
 def test_the_page_lists_the_registry_in_order():
     """A column added to (or changed in) the registry without its line on the page fails
-    here; `python -m trubal.quantities` prints the table to paste."""
+    here: `python -m trubal.quantities --update docs/history.md` writes the table."""
     assert table() == [[f"`{q.name}`", q.unit, q.description] for q in QUANTITIES]
-    assert quantities.markdown_table() in PAGE.read_text()
+    page = PAGE.read_text()
+    assert quantities.markdown_table() in page and quantities.with_table(page) == page
     for q in QUANTITIES:
         assert q.unit and len(q.description) > 5, q.name
+
+
+def test_update_writes_the_registry_table_into_the_page(tmp_path):
+    """What the recipe's step does: a page whose table is out of date (a column missing, a
+    line changed) gets the registry's table, and the text around it stays."""
+    page = PAGE.read_text()
+    lines = page.split("\n")
+    stale = "\n".join(line for line in lines if not line.startswith("| `rattlers`"))
+    stale = stale.replace("| `time` | time | simulated time |", "| `time` | s | old |")
+    assert stale != page
+    copy = tmp_path / "history.md"
+    copy.write_text(stale)
+    assert quantities.main(["--update", str(copy)]) == 0
+    assert copy.read_text() == page
+    assert quantities.main(["--update", str(tmp_path / "none.md")]) == 2
+    (tmp_path / "bare.md").write_text("# no table\n")
+    assert quantities.main(["--update", str(tmp_path / "bare.md")]) == 2
 
 
 def test_the_columns_are_those_of_a_written_history(tmp_path):

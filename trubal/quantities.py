@@ -10,7 +10,8 @@ to ``markdown_table()``) all read this registry.
 
 Adding an output column is one entry here, put where the column is to stand, plus, for a
 number the engine does not measure yet, its computation in ``Simulation.measure`` (or
-``engine/measure.py``).  ``python -m trubal.quantities`` prints the table for docs/history.md.
+``engine/measure.py``).  ``python -m trubal.quantities --update docs/history.md`` writes the
+registry's table into the page (``python -m trubal.quantities`` prints it).
 
 Units are those of the deck (trubal has none of its own); the unit column names the kind
 ("stress", "time" ...), "1" for a pure number.  TRUBAL's sign convention: tension positive.
@@ -139,5 +140,43 @@ def markdown_table() -> str:
     return "\n".join(lines)
 
 
+def with_table(page: str) -> str:
+    """``page`` (docs/history.md's text) with its column table replaced by markdown_table()."""
+    lines = page.split("\n")
+    head = lines.index(markdown_table().split("\n")[0])
+    end = head
+    while end < len(lines) and lines[end].startswith("|"):
+        end += 1
+    return "\n".join(lines[:head] + markdown_table().split("\n") + lines[end:])
+
+
+def main(argv=None):
+    """``python -m trubal.quantities``: print the table; ``--update PAGE``: write it into
+    PAGE (docs/history.md) in place of the table there."""
+    import sys
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:
+        print(markdown_table())
+        return 0
+    if len(argv) != 2 or argv[0] != "--update":
+        print("usage: python -m trubal.quantities [--update docs/history.md]", file=sys.stderr)
+        return 2
+    try:
+        with open(argv[1], encoding="utf-8") as fh:
+            page = fh.read()
+        text = with_table(page)
+    except OSError as e:
+        print(f"error: cannot read {argv[1]}: {e.strerror}", file=sys.stderr)
+        return 2
+    except ValueError:
+        print(f"error: {argv[1]} has no table headed '| column | unit | meaning |'",
+              file=sys.stderr)
+        return 2
+    if text != page:
+        with open(argv[1], "w", encoding="utf-8") as fh:
+            fh.write(text)
+    return 0
+
+
 if __name__ == "__main__":
-    print(markdown_table())
+    raise SystemExit(main())
