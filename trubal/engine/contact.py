@@ -71,12 +71,18 @@ N_STRESS = 6
 
 @nb.njit(cache=True, inline="always")
 def _keep_stress(chunk_sums, c, s00, s11, s22, s01, s02, s12):
-    chunk_sums[c, 0] = s00
-    chunk_sums[c, 1] = s11
-    chunk_sums[c, 2] = s22
-    chunk_sums[c, 3] = s01
-    chunk_sums[c, 4] = s02
-    chunk_sums[c, 5] = s12
+    sums = (s00, s11, s22, s01, s02, s12)
+    for k in range(N_STRESS):
+        chunk_sums[c, k] = sums[k]
+
+
+@nb.njit(cache=True, inline="always")
+def _add_row(force, moment, i, fx, fy, fz, mx, my, mz):
+    """Sphere i's sums over its row of the list, added once."""
+    sums = (fx, fy, fz, mx, my, mz)
+    for k in range(3):
+        force[i, k] += sums[k]
+        moment[i, k] += sums[3 + k]
 
 
 @nb.njit(cache=True)
@@ -103,8 +109,6 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     first spheres goes to chunk_sums[chunk].
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
-    ed11, ed22, ed33 = strain_rate[0], strain_rate[1], strain_rate[2]
-    gdot = 2.0 * strain_rate[3]
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     n_contacts = 0
     n_sliding = 0
@@ -123,12 +127,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     for p in range(np.uint64(p_lo), np.uint64(p_hi)):
         if first[p] != cur:
             if cur >= 0:
-                force[cur, 0] += fix
-                force[cur, 1] += fiy
-                force[cur, 2] += fiz
-                moment[cur, 0] += mix
-                moment[cur, 1] += miy
-                moment[cur, 2] += miz
+                _add_row(force, moment, cur, fix, fiy, fiz, mix, miy, miz)
                 fix = fiy = fiz = mix = miy = miz = 0.0
             cur = first[p]
             if cur // CHUNK != chunk:
@@ -154,36 +153,15 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
             if counting:
                 count_next[i] += 1
         else:
-            dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
-            ri = radius[i]
-            rj = radius[j]
-            d2 = dx * dx + dy * dy + dz * dz
-            reach = ri + rj
-            if d2 >= reach * reach:
-                if touching_before(history, p):
-                    clear_pair(history, p)
+            (state, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz, dx, dy, dz,
+             r) = pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
+                               history, laws, beta, dashpot_mode, mass, count_prev, lengths,
+                               shear_step, strain_rate, dt)
+            if state == 0:
                 continue
-            dist = np.sqrt(d2)
-            inv = 1.0 / dist
-            nx, ny, nz = dx * inv, dy * inv, dz * inv
-            overlap = reach - dist
-            wix, wiy, wiz = angvel[i, 0], angvel[i, 1], angvel[i, 2]
-            wjx, wjy, wjz = angvel[j, 0], angvel[j, 1], angvel[j, 2]
-            vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
-                                         vel[j, 2], dx, dy, dz, ed11, ed22, ed33, gdot)
-            vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri,
-                                                rj, nx, ny, nz)
-            share = 0.0
-            if counting:
-                share = implicit_share(count_prev[i], count_prev[j], mass[i], mass[j], dt)
-            state, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz = pair_law(
-                p, i, j, np.uint64(surface_type[i]), np.uint64(surface_type[j]), history,
-                laws, ri, rj, nx, ny, nz, overlap, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz,
-                beta, dashpot_mode, share, dt)
             n_contacts += 1
             if state == 2:
                 n_sliding += 1
-            r = overlap / min(ri, rj)
             if r > worst:
                 worst = r
             if counting:
@@ -209,12 +187,7 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         s02 += fx * dz + fz * dx
         s12 += fy * dz + fz * dy
     if cur >= 0:
-        force[cur, 0] += fix
-        force[cur, 1] += fiy
-        force[cur, 2] += fiz
-        moment[cur, 0] += mix
-        moment[cur, 1] += miy
-        moment[cur, 2] += miz
+        _add_row(force, moment, cur, fix, fiy, fiz, mix, miy, miz)
     if chunk >= 0:
         _keep_stress(chunk_sums, chunk, s00, s11, s22, s01, s02, s12)
     return n_contacts, n_sliding, worst
@@ -313,20 +286,9 @@ def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surf
         (state, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, dx, dy, dz, r) = pair_contact(
             p, pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
             dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
-        cross[q, 0] = fx
-        cross[q, 1] = fy
-        cross[q, 2] = fz
-        cross[q, X_MJ] = mjx
-        cross[q, X_MJ + 1] = mjy
-        cross[q, X_MJ + 2] = mjz
-        cross[q, X_MI] = mix
-        cross[q, X_MI + 1] = miy
-        cross[q, X_MI + 2] = miz
-        cross[q, X_STATE] = state
-        cross[q, X_D] = dx
-        cross[q, X_D + 1] = dy
-        cross[q, X_D + 2] = dz
-        cross[q, X_RATIO] = r
+        row = (fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, float(state), dx, dy, dz, r)
+        for k in range(N_CROSS):
+            cross[q, k] = row[k]
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
@@ -342,12 +304,8 @@ def block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
     own = start[lo]
     for k in range(np.uint64(lo), np.uint64(hi)):
         # (the block clears its own spheres: the step loop leaves that to this pass)
-        force[k, 0] = 0.0
-        force[k, 1] = 0.0
-        force[k, 2] = 0.0
-        moment[k, 0] = 0.0
-        moment[k, 1] = 0.0
-        moment[k, 2] = 0.0
+        force[k, :] = 0.0
+        moment[k, :] = 0.0
         for t in range(np.uint64(incoming_start[k]), np.uint64(incoming_start[k + 1])):
             p = incoming[t]
             if p >= own:

@@ -7,6 +7,8 @@ hashed over the cell keep each test to the neighbouring boxes.
 import numba as nb
 import numpy as np
 
+from .periodic import minimum_image
+
 
 @nb.njit(cache=True)
 def place_spheres(existing_pos, existing_radius, lengths, shear_step, candidates, radius,
@@ -79,17 +81,8 @@ def place_spheres(existing_pos, existing_radius, lengths, shear_step, candidates
                     seen[b] = c
                     q = head[b]
                     while q >= 0:
-                        dx = pos[q, 0] - x
-                        dy = pos[q, 1] - y
-                        dz = pos[q, 2] - z
-                        if dy > 0.5 * ly:
-                            dy -= ly
-                            dx -= shear_step
-                        elif dy < -0.5 * ly:
-                            dy += ly
-                            dx += shear_step
-                        dx -= lx * np.floor(dx / lx + 0.5)
-                        dz -= lz * np.floor(dz / lz + 0.5)
+                        dx, dy, dz = minimum_image(pos[q, 0] - x, pos[q, 1] - y,
+                                                   pos[q, 2] - z, lx, ly, lz, shear_step)
                         lim = radius + rad[q]
                         if dx * dx + dy * dy + dz * dz < lim * lim:
                             ok = False

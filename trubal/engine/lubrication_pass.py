@@ -180,15 +180,9 @@ def _entrainment(vel, angvel, radius, i, j, nx, ny, nz, dx, dy, dz, strain_rate)
 
 @nb.njit(cache=True, inline="always")
 def _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, coefficient):
-    geo[p, 0] = nx
-    geo[p, 1] = ny
-    geo[p, 2] = nz
-    geo[p, 3] = dx
-    geo[p, 4] = dy
-    geo[p, 5] = dz
-    geo[p, 6] = h0
-    geo[p, 7] = w
-    geo[p, 8] = coefficient
+    row = (nx, ny, nz, dx, dy, dz, h0, w, coefficient)
+    for k in range(9):
+        geo[p, k] = row[k]
 
 
 @nb.njit(cache=True)

@@ -6,10 +6,13 @@ import numpy as np
 @nb.njit(cache=True, inline="always")
 def branch_vector(pos, i, j, lengths, shear_step):
     """Vector from sphere i to the nearest image of sphere j."""
-    dx = pos[j, 0] - pos[i, 0]
-    dy = pos[j, 1] - pos[i, 1]
-    dz = pos[j, 2] - pos[i, 2]
-    ly = lengths[1]
+    return minimum_image(pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2],
+                         lengths[0], lengths[1], lengths[2], shear_step)
+
+
+@nb.njit(cache=True, inline="always")
+def minimum_image(dx, dy, dz, lx, ly, lz, shear_step):
+    """The nearest image of a separation between two centres inside the cell."""
     if dy > 0.5 * ly:
         dy -= ly
         dx -= shear_step
@@ -18,7 +21,6 @@ def branch_vector(pos, i, j, lengths, shear_step):
         dx += shear_step
     # centres are wrapped into the cell, so one or two corrections suffice (the shear step
     # lies in [0, Lx) and can add one more); comparisons are cheaper than floor divisions
-    lx = lengths[0]
     hx = 0.5 * lx
     if dx > hx:
         dx -= lx
@@ -28,7 +30,6 @@ def branch_vector(pos, i, j, lengths, shear_step):
         dx += lx
         if dx < -hx:
             dx += lx
-    lz = lengths[2]
     if dz > 0.5 * lz:
         dz -= lz
     elif dz < -0.5 * lz:

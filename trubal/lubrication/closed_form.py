@@ -43,7 +43,7 @@ def film_geometry(r1, r2, h0, hmin):
     return rstar, r0, ac
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def film_thickness(rr, h0, rstar, ac, hmin):
     """Film thickness at squared radius rr (= x^2 + y^2).
 

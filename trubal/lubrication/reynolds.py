@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .closed_form import film_geometry, squeeze_force
+from .closed_form import film_geometry, film_thickness, squeeze_force
 from .constants import (CAV_AUTO, CAV_NONE, CAV_POSTHOC, CAV_PROJECTED,
                         KIN_THESIS, M_CLOSED, M_DATABASE, M_DIRECT, M_THESIS,
                         P_CAV, P_HMAX, P_HMIN, P_KIN, P_MAX_ITER, P_OMEGA,
@@ -44,13 +44,7 @@ from .dbkernel import db_lookup
 
 @njit(cache=True, inline="always")
 def _h(x, y, h0, rstar, ac, hmin):
-    rr = x * x + y * y
-    if ac <= 0.0:
-        return h0 + 0.5 * rr / rstar
-    a2 = ac * ac
-    if rr <= a2:
-        return hmin
-    return hmin + 0.5 * (rr - a2) / rstar
+    return film_thickness(x * x + y * y, h0, rstar, ac, hmin)
 
 
 @njit(cache=True, inline="always")
