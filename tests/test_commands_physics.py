@@ -10,6 +10,7 @@ import pytest
 from helpers import lattice, material
 from trubal.batch import run_deck
 from trubal.engine.simulation import EngineError, Simulation
+from trubal.probe import probe
 from trubal.session import Options, Session, SessionError
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "inputs" / "examples"
@@ -99,7 +100,7 @@ hertz 3e9 0.25 1
 def test_probe_simple_cubic_normal_modulus(kind):
     a, kn = 2.0, 1e8
     sim = lattice("sc", 3, a, 1.0001, kn=kn, ks=5e7)
-    r = sim.probe(kind)
+    r = probe(sim, kind)
     assert r["modulus"] == pytest.approx(kn / a, rel=1e-3)
 
 
@@ -112,7 +113,7 @@ def test_probe_simple_cubic_shear_modulus_with_rotations_held(kind):
     sim = lattice("sc", 3, a, r, kn=kn, ks=ks)
     sim.set_fixity([0, 0, 0, 1, 1, 1])
     fn = kn * (2 * r - a)
-    got = sim.probe(kind)["modulus"]
+    got = probe(sim, kind)["modulus"]
     assert got == pytest.approx(ks / a - 2 * fn / a ** 2, rel=1e-4)
     assert got == pytest.approx(ks / a, rel=5e-3)
 
@@ -124,7 +125,7 @@ def test_probe_restores_the_state_exactly():
     twin.scene.spheres.velocity[3] = (1e-3, -2e-3, 0.5e-3)
     sim.cycle(10)
     twin.cycle(10)
-    sim.probe("E12")
+    probe(sim, "E12")
     assert sim.scene.cycle == twin.scene.cycle == 10
     sim.cycle(50)
     twin.cycle(50)

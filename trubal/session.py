@@ -11,7 +11,7 @@ import os
 import sys
 from dataclasses import dataclass
 
-from . import report
+from . import probe, report
 from .engine.measure import QUASI_STATIC_INERTIAL
 from .engine.simulation import EngineError, InstabilityError, OutOfRange, Simulation
 from .engine.snapshot import SnapshotError
@@ -533,55 +533,12 @@ class Session:
         if sim.scene.servo.mode == 1 or sim.scene.cell.strain_rate.any():
             self.warn("note: the probe runs at zero strain rate apart from its own increment; "
                       "GRID rates and servo targets do not act during it")
-        r = sim.probe(kind, interrupt=self.interrupt)
+        r = probe.probe(sim, kind, interrupt=self.interrupt)
         if r["interrupted"]:
-            self.warn(f"probe {kind} interrupted after {r['cycles_done']} of {r['cycles']} "
-                      f"cycles; no modulus. The state is as before the probe (cycle "
-                      f"{sim.scene.cycle})")
+            self.warn(probe.interrupted(r, sim.scene.cycle))
             return r
-        d = r["dstress"]
-        self.say(f"probe {kind}: strain increment {r['dstrain']:.4e} over "
-                 f"{sim.PROBE_CYCLES[1]} cycles (after {sim.PROBE_CYCLES[0]} at rest, followed by "
-                 f"{sim.PROBE_CYCLES[2]})\n"
-                 f"  modulus {r['modulus']:.6e}\n"
-                 + "".join(f"  note: {n}\n" for n in self._probe_notes(r, sim))
-                 + f"  stress change  d11 {d[0, 0]:.4e}  d22 {d[1, 1]:.4e}  d33 {d[2, 2]:.4e}  "
-                 f"d12 {d[0, 1]:.4e}  d23 {d[1, 2]:.4e}  d31 {d[2, 0]:.4e}\n"
-                 f"  the state is restored (cycle {sim.scene.cycle})", printed=True)
+        self.say(probe.report(r, sim.scene.cycle), printed=True)
         return r
-
-    # a probe's baseline is at equilibrium when, over its last PROBE_CYCLES[1] cycles, the
-    # stress measure drifts by at most PROBE_DRIFT of the change the increment makes, and the
-    # unbalanced force at its end is at most PROBE_UNBALANCED of the mean contact force
-    PROBE_DRIFT = 0.1
-    PROBE_UNBALANCED = 0.01
-
-    def _probe_notes(self, r, sim):
-        """What qualifies a probe's modulus (commands/probe.md, 'Equilibrium')."""
-        if not r["contacts"]:
-            return ["no contact carries force: there is no assembly to measure"]
-        notes = []
-        rest = sim.PROBE_CYCLES[1]
-        change = abs(r["stress_change"])
-        drift = abs(r["drift"])
-        why = []
-        if drift > self.PROBE_DRIFT * change:
-            share = f"{drift / change:.2g} times" if change else "more than"
-            why.append(f"at rest before the increment the stress measure drifted by "
-                       f"{drift:.3e} in {rest} cycles, {share} the change of {change:.3e} the "
-                       f"increment made; limit {self.PROBE_DRIFT:g}")
-        if r["unbalanced"] > self.PROBE_UNBALANCED:
-            why.append(f"mean unbalanced force / mean contact force {r['unbalanced']:.2g} "
-                       f"> {self.PROBE_UNBALANCED:g}")
-        if why:
-            notes.append("not at equilibrium (" + "; ".join(why) + "): the modulus is not a "
-                         "material property; cycle at rest (or to the servo's target) until "
-                         "the assembly settles, then probe again")
-        if r["modulus"] < 0:
-            notes.append("the modulus is negative: the stress measure changed against the "
-                         "strain increment" + ("" if why else ", although the assembly was "
-                                               "at rest (it gave way under the increment)"))
-        return notes
 
     def do_wall(self, c):
         sim = self.sim

@@ -6,6 +6,7 @@ the scene as it was.
 """
 from __future__ import annotations
 
+import copy
 import math
 import os
 from dataclasses import dataclass
@@ -259,6 +260,19 @@ class _Recovery:
         self.checkpoint, self.scene = checkpoint, scene
         self.cycle = self.at = scene.cycle
         self.log = []
+
+
+@dataclass(slots=True)
+class _Kept:
+    """Simulation.copy_state's copy."""
+    scene: object
+    rng: dict
+    layout: object
+    box_note: str
+    notes: list
+    lub_work: object
+    lub_key: object
+    lubricated_pairs: int
 
 
 class _Watch:
@@ -642,7 +656,7 @@ class Simulation:
         self.scene.contacts.valid = False
         return overlaps
 
-    # ----- the command set of issue 4: fixity, gravity, 2-D, Hertz, walls, probe ---------
+    # ----- the command set of issue 4: fixity, gravity, 2-D, Hertz, walls, the axes ------
     def set_gravity(self, gx, gy, gz):
         g = np.array([gx, gy, gz], dtype=float)
         if not np.all(np.isfinite(g)):
@@ -785,25 +799,8 @@ class Simulation:
             raise EngineError("the wall x velocities must be finite numbers")
         self.scene.walls.x_velocity[:] = (vbot, vtop)
 
-    # PRObe
-    PROBE_STRAIN = 1.0e-4
-    PROBE_CYCLES = (500, 250, 500)
-    PROBE_CHUNK = 50         # cycles between looks at the interrupt, as a Cycle's history rows
-    # kind -> (strain increments of ed11 ed22 ed33 ed12 per unit probe, stress measure, strain
-    # measure) with measures as (coefficients of s11 s22 s33 s12)
-    PROBES = {
-        "E11": ((-1, 0, 0, 0), (1, 0, 0, 0)),
-        "E22": ((0, -1, 0, 0), (0, 1, 0, 0)),
-        "E33": ((0, 0, -1, 0), (0, 0, 1, 0)),
-        "E12": ((0, 0, 0, 1), (0, 0, 0, 1)),
-        "E23": ((0, 0, 0, 1), (0, 0, 0, 1)),     # done as E12 in axes (y, z, x)
-        "E31": ((0, 0, 0, 1), (0, 0, 0, 1)),     # done as E12 in axes (z, x, y)
-        "E1M2": ((1, -1, 0, 0), (1, -1, 0, 0)),
-        "E1M3": ((1, 0, -1, 0), (1, 0, -1, 0)),
-        "E3M1": ((-1, 0, 1, 0), (-1, 0, 1, 0)),
-    }
-    _AXES = {"E23": (1, 2, 0), "E31": (2, 0, 1)}
-
+    # the axes, and the whole state: what a protocol that measures and then puts everything
+    # back uses (PRObe, trubal/probe.py)
     def _permute(self, perm):
         """Relabel the axes of the scene: new axis k is old axis perm[k]."""
         sc = self.scene
@@ -821,109 +818,40 @@ class Simulation:
         self._layout = None
         sc.contacts.valid = False
 
-    def probe(self, kind, strain=None, interrupt=None):
-        """PRObe: 500 cycles at zero strain rate (baseline), 250 cycles of a strain increment,
-        500 at zero strain rate; the modulus is the change in the stress measure between the
-        ends of the two rest periods over the strain measure.  The state is restored exactly
-        afterwards, also when ``interrupt()`` (polled every PROBE_CHUNK cycles, as Cycle polls
-        it) stops the probe early.  Returns a dict with modulus, dstress (3x3), dstrain,
-        baseline stress, and how settled the baseline was: ``unbalanced`` (mean unbalanced
-        force / mean contact force at its end), ``drift`` (the stress measure's change over
-        its last PROBE_CYCLES[1] cycles, as long as the increment takes), ``contacts``; or,
-        when interrupted, {"kind", "interrupted": True, "cycles_done", "cycles"}."""
-        if kind not in self.PROBES:
-            raise EngineError(f"unknown probe {kind}")
-        strain = self.PROBE_STRAIN if strain is None else float(strain)
-        sc = self.scene
-        if kind in self._AXES:
-            if sc.cell.shear_step != 0.0:
-                raise EngineError(f"PRObe {kind} needs a cell without a shear step (the probe "
-                                  f"relabels the axes, and the step belongs to x across y)")
-            if self.planar:
-                raise EngineError(f"PRObe {kind} shears in z, which 2-D mode forbids")
-        if sc.walls.on and kind not in ("E11", "E33"):
-            raise EngineError("with walls, only PRObe E11 and E33 (the periodic directions "
-                              "without a wall shear) make sense")
-        self.check_cycle({})
-        import copy as _copy
-        # what cycling changes outside the scene too: the direct method's pressure fields
-        # warm-start the next solves, so they are put back with the scene
+    def permute_axes(self, perm):
+        """Relabel the axes of the scene: new axis k is old axis perm[k] (a permutation of 0,
+        1, 2).  Refused while the cell has a shear step (the step belongs to x across y) and
+        in planar mode (its plane is x-y)."""
+        perm = tuple(int(k) for k in perm)
+        if sorted(perm) != [0, 1, 2]:
+            raise ValueError(f"not a permutation of the axes 0, 1, 2: {perm}")
+        if self.scene.cell.shear_step != 0.0:
+            raise EngineError("the axes cannot be relabelled while the cell has a shear step "
+                              "(it belongs to x across y)")
+        if self.planar:
+            raise EngineError("the axes cannot be relabelled in 2-D mode (its plane is x-y)")
+        self._permute(perm)
+
+    def copy_state(self):
+        """A copy of everything a run changes, for restore_state to put back exactly: the scene,
+        and what lives beside it (the random numbers, the box layout and its note, the notes,
+        the direct method's pressure fields, which warm-start the next solves)."""
         work = getattr(self, "_lub_work", None)
-        saved = (_copy.deepcopy(sc), self.rng.bit_generator.state, self._layout, self.box_note,
-                 list(self.notes), None if work is None else work.copy(),
-                 getattr(self, "_lub_key", None), getattr(self, "lubricated_pairs", 0))
-        total = sum(self.PROBE_CYCLES)
-        done = 0
-        try:
-            if kind in self._AXES:
-                self._permute(self._AXES[kind])
-            sc = self.scene
-            rates, measure = self.PROBES[kind]
-            c = np.array(measure, float)
-            n0, n1, n2 = self.PROBE_CYCLES
+        return _Kept(copy.deepcopy(self.scene), self.rng.bit_generator.state, self._layout,
+                     self.box_note, list(self.notes), None if work is None else work.copy(),
+                     getattr(self, "_lub_key", None), getattr(self, "lubricated_pairs", 0))
 
-            def run(n):
-                nonlocal done
-                rep = self.cycle(n, interrupt=interrupt, chunk=self.PROBE_CHUNK)
-                done += rep.steps
-                return rep.interrupted
-
-            def stress_measure(sig):
-                if c[3]:
-                    return sig[0, 1]
-                return c[0] * sig[0, 0] + c[1] * sig[1, 1] + c[2] * sig[2, 2]
-
-            sc.cell.strain_rate[:] = 0.0
-            # the baseline in two parts: its last n1 cycles show how the stress drifts at rest
-            # over as many cycles as the increment takes
-            if run(n0 - n1):
-                return {"kind": kind, "interrupted": True, "cycles_done": done,
-                        "cycles": total}
-            settling = sc.stress.copy()
-            if run(n1):
-                return {"kind": kind, "interrupted": True, "cycles_done": done,
-                        "cycles": total}
-            before = sc.stress.copy()
-            at_rest = self.measure()
-            drift = stress_measure(before - settling)
-            lengths0, step0 = sc.cell.lengths.copy(), sc.cell.shear_step
-            dt = self.time_step()
-            sc.cell.strain_rate[:] = np.array(rates, float) * strain / (n1 * dt)
-            if run(n1):
-                return {"kind": kind, "interrupted": True, "cycles_done": done,
-                        "cycles": total}
-            sc.cell.strain_rate[:] = 0.0
-            if run(n2):
-                return {"kind": kind, "interrupted": True, "cycles_done": done,
-                        "cycles": total}
-            after = sc.stress.copy()
-            de = sc.cell.lengths / lengths0 - 1.0
-            # the shear step grows by 2 ed12 Ly per unit time: e12 = step / (2 Ly)
-            dstep = sc.cell.shear_step - step0
-            dstep -= sc.cell.lengths[0] * np.round(dstep / sc.cell.lengths[0])
-            e12 = dstep / (2.0 * sc.cell.lengths[1])
-            dsig = after - before
-            if kind in self._AXES:
-                inv = np.argsort(self._AXES[kind])
-                dsig = dsig[np.ix_(inv, inv)]
-                before = before[np.ix_(inv, inv)]
-                de = de[inv]
-            num = c[0] * dsig[0, 0] + c[1] * dsig[1, 1] + c[2] * dsig[2, 2]
-            den = c[0] * de[0] + c[1] * de[1] + c[2] * de[2]
-            if c[3]:
-                a, b = {"E12": (0, 1), "E23": (1, 2), "E31": (2, 0)}[kind]
-                num, den = dsig[a, b], e12
-            return {"kind": kind, "interrupted": False,
-                    "modulus": num / den if den else math.nan, "dstress": dsig,
-                    "dstrain": den, "stress": before, "cycles": total,
-                    "stress_change": num, "drift": drift,
-                    "unbalanced": at_rest["unbalanced_force"], "contacts": at_rest["contacts"]}
-        finally:
-            (self.scene, state, self._layout, self.box_note, self.notes, work, key,
-             self.lubricated_pairs) = saved
-            self.rng.bit_generator.state = state
-            self._lub_work, self._lub_key = work, key
-            self._plan = self._recovery = None
+    def restore_state(self, kept):
+        """Put back what copy_state copied (once: the copy becomes the state).  The next Cycle
+        starts afresh, with nothing of the runs since to continue."""
+        if kept.scene is None:
+            raise ValueError("this copy of the state has been put back already")
+        self.scene, kept.scene = kept.scene, None
+        self.rng.bit_generator.state = kept.rng
+        self._layout, self.box_note, self.notes = kept.layout, kept.box_note, kept.notes
+        self._lub_work, self._lub_key = kept.lub_work, kept.lub_key
+        self.lubricated_pairs = kept.lubricated_pairs
+        self._plan = self._recovery = None
 
     # ----- time step ----------------------------------------------------------------------
     def critical_time_step(self):
