@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .engine.simulation import EngineError
+from .engine.errors import EngineError
 
 STRAIN = 1.0e-4
 CYCLES = (500, 250, 500)   # baseline, increment, rest after it
@@ -44,8 +44,9 @@ UNBALANCED = 0.01
 
 def _refuse(reason, text, **data):
     """A probe the scene cannot take, refused as the engine refuses (the front ends print it
-    with the line and the command's help)."""
-    return EngineError(text)
+    with the line and the command's help), in its final words; the reasons: probe_kind,
+    probe_sheared, probe_planar, probe_walls (data: kind)."""
+    return EngineError(reason, text, **data).reword(text)
 
 
 def probe(sim, kind, strain=None, interrupt=None):

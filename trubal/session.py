@@ -1,6 +1,7 @@
 """The interpreter: carries out parsed commands on a Simulation, one problem at a time.
 
-This is the only place where the command language meets the engine.  Each command word maps
+This is where the command language meets the engine (with refusals.py, which words the
+engine's refusals, and probe.py, PRObe's protocol).  Each command word maps
 to one ``do_<name>`` method; the language has already checked the shape of the line, the engine
 checks the physics, and this layer checks what depends on the session's state (a problem must
 exist, Restart must come first) and writes the output.
@@ -19,6 +20,7 @@ from .history import History
 from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
 from .language.syntax import Command, InputError, Token, parse_int, shown, shown_path
 from .outfile import OutputError, OutputFile
+from .refusals import engine_message, note_text, range_message, snapshot_message
 
 LOG_FILE = "TRUBAL.OUT"
 
@@ -134,7 +136,8 @@ class Session:
 
     # ----- running lines ------------------------------------------------------------------
     def execute(self, line: str):
-        """Parse and carry out one line.  Raises InputError / SessionError / EngineError."""
+        """Parse and carry out one line.  Raises InputError / SessionError / EngineError (an
+        engine refusal or InstabilityError, worded in TRUBAL's terms: refusals.py)."""
         cmd = parse_line(line)
         if cmd is None:
             return None
@@ -161,7 +164,12 @@ class Session:
         try:
             result = getattr(self, handler)(cmd)
         except OutOfRange as e:
-            raise SessionError(*_range_message(e)) from None
+            raise SessionError(*range_message(e)) from None
+        except EngineError as e:
+            # in TRUBAL's words, keeping its class (a front end tells an instability by it)
+            if not e.worded:
+                e.reword(engine_message(e))
+            raise
         if name not in _UNCOUNTED:
             self.commands_done += 1
         return result
@@ -209,7 +217,7 @@ class Session:
         try:
             sim, _meta = Simulation.from_snapshot(path)
         except SnapshotError as e:
-            raise SessionError(str(e), _SNAPSHOT_ADVICE.get(e.kind, "")) from None
+            raise SessionError(snapshot_message(e), _SNAPSHOT_ADVICE.get(e.kind, "")) from None
         # strains of this run are measured from the cell as restarted
         sim.scene.cell.reference_lengths = sim.scene.cell.lengths.copy()
         self.sim = sim
@@ -381,7 +389,7 @@ class Session:
         self._cycled = sim
         if sim.notes:
             for note in sim.notes:
-                self.warn(note)
+                self.warn(note_text(note))
         if rep.interrupted:
             self.warn(f"interrupted after {rep.steps} of {n} cycles (cycle {sim.scene.cycle}); "
                       "the state is consistent")
@@ -754,57 +762,6 @@ _SNAPSHOT_ADVICE = {
     "invalid": "the file was made or edited by other means than SAve; restart from a "
                "snapshot SAve wrote, or run the deck that saved it again",
 }
-
-
-def _range_message(e: OutOfRange):
-    """(message, suggestion) for a value the engine cannot hold, in the commands' words."""
-    q, v, lo, hi, c = e.quantity, e.value, e.low, e.high, e.context
-    if q == "cell_width":
-        name = "xyz"[c["axis"]] + "max"
-        return (f"{name} {v:g} is out of range: a cell width must lie between {lo:g} and "
-                f"{hi:g}, so that the cell's volume stays a finite number",
-                "choose length units in which the cell is nearer 1 (e.g. mm instead of m)")
-    if q == "box_request":
-        return (f"nbox {v:g} is out of range: give 0 (trubal chooses the boxes) or a whole "
-                f"number of boxes of at least 1",
-                "nbox is only a wish (see 'help Start'); e.g. start 240 240 240 0 305 0")
-    if q == "cell_to_radius":
-        width, radius = c["width"], c["radius"]
-        if c.get("grown"):
-            return (f"the cell has grown to a width of {width:g}, {v:.3g} times the smallest "
-                    f"radius {radius:g}; trubal resolves at most {hi:g} radii (a centre is "
-                    f"stored to about 16 digits of the cell width)",
-                    "stop the expansion earlier (GRID rates, or edmax of GAIN under servo)")
-        return (f"radius {radius:g} (size type {c['size_type']}) is too small for the cell: its "
-                f"largest width {width:g} is {v:.3g} radii, and trubal resolves at most "
-                f"{hi:g} (a centre is stored to about 16 digits of the cell width)",
-                f"give a radius of at least {width / hi:.3g}, or a smaller cell (Start)")
-    if q == "radius":
-        return (f"radius {v:g} is out of range for size type {c['size_type']} with density "
-                f"{c['density']:g}: a sphere's mass or moment of inertia would leave the "
-                f"range of the number format; with this density the radius must lie between "
-                f"{lo:.3g} and {hi:.3g}",
-                "choose length and mass units in which the radius and the density are nearer 1")
-    if q == "density":
-        return (f"density {v:g} is out of range for size type {c['size_type']} (radius "
-                f"{c['radius']:g}): a sphere's mass or moment of inertia would leave the range "
-                f"of the number format; with this radius the density must lie between "
-                f"{lo:.3g} and {hi:.3g}",
-                "choose length and mass units in which the radius and the density are nearer 1")
-    if q == "explicit_dashpot":
-        return (f"DAmping DASHPOT {c['variant']} is unstable at this time step: its explicit "
-                f"dashpots load the lightest pair with {v:.3g} (beta k dt (1/m + 1/m), x 3.5 "
-                f"for a shear dashpot), above the {hi:g} that dense packings carry without "
-                f"pumping energy with these dashpots (help DAmping)",
-                f"give FRAction {c['largest_fraction']:.3g} or less (now {c['fraction']:g}), "
-                + ("or DASHPOT implicit, which has no such limit" if c["variant"] == "normal"
-                   else "or DASHPOT normal (the default) or implicit"))
-    if q == "spheres":
-        gib = 2.0 ** 30
-        return (f"{v} spheres would need about {v * c['per_sphere'] / gib:.3g} GiB, more "
-                f"than this machine's {c['bytes'] / gib:.3g} GiB of memory: at most {hi} "
-                f"spheres fit ({c['existing']} exist)", "generate fewer spheres")
-    return str(e), ""                                 # pragma: no cover (a new quantity)
 
 
 def command_names():

@@ -1,8 +1,8 @@
 """The engine's face: a Simulation owns one Scene and offers the operations the commands need.
 
 It knows nothing of command text.  Every method checks its physical arguments and raises
-``EngineError`` (with a plain reason) before anything reaches a kernel, so a refused call leaves
-the scene as it was.
+``EngineError`` (a reason code, its data and a plain statement: errors.py) before anything
+reaches a kernel, so a refused call leaves the scene as it was.
 """
 from __future__ import annotations
 
@@ -20,6 +20,8 @@ from .cycle_prep import save_state, scene_summary
 from .dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
 from .dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
 from .dashpots import explicit_dashpot_load
+from .errors import RANGE_QUANTITIES  # noqa: F401 (the engine's errors, for their callers)
+from .errors import EngineError, InstabilityError, Note, OutOfRange
 from .generate import place_spheres
 from .measure import (LOADED_FRACTION, contact_statistics, coordination_measures,
                       inertial_number, solid_volume)
@@ -122,40 +124,6 @@ OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physica
 SKIN = 0.1
 
 
-class EngineError(Exception):
-    """A request the engine refuses; the scene is unchanged."""
-
-
-class OutOfRange(EngineError):
-    """A value outside what the engine can hold or compute with in double precision.
-
-    ``quantity`` names it (one of RANGE_QUANTITIES), ``value`` is what was asked for,
-    ``low`` and ``high`` bound what would be accepted (None where that side is open) and
-    ``context`` holds what the range depends on (the axis, the density, ...), so that the
-    caller can word the refusal in its user's terms."""
-
-    def __init__(self, quantity, value, low=None, high=None, **context):
-        self.quantity, self.value, self.low, self.high = quantity, value, low, high
-        self.context = context
-        lo = "" if low is None else f"at least {low:.3g}"
-        hi = "" if high is None else f"at most {high:.3g}"
-        span = " and ".join(t for t in (lo, hi) if t)
-        super().__init__(f"{quantity.replace('_', ' ')} {value:.6g} is out of range: it must "
-                         f"be {span}")
-
-
-# quantities an OutOfRange may carry
-RANGE_QUANTITIES = (
-    "cell_width",       # a width of the cell (context: axis 0, 1, 2)
-    "cell_to_radius",   # largest width over smallest radius (context: width, radius, grown)
-    "radius",           # a radius whose mass or inertia would leave the number range
-                        # (context: density, size_type)
-    "density",          # a density that would (context: radius, size_type)
-    "spheres",          # spheres in the scene, above what memory can hold (context: bytes)
-    "box_request",      # nbox
-    "explicit_dashpot", # an explicit dashpot's load on the lightest pair (dashpots.py;
-                        # context: variant, fraction, largest_fraction)
-)
 # Cell widths: the volume (a product of three) and every width stay finite, normal numbers.
 WIDTH_RANGE = (1e-100, 1e100)
 # The largest cell width over the smallest radius: a centre is stored to about 1e-16 of the
@@ -216,10 +184,6 @@ def memory_bytes():
         return 1 << 40
 
 
-class InstabilityError(EngineError):
-    """The run stopped because the state stopped making physical sense."""
-
-
 @dataclass(slots=True)
 class CycleReport:
     steps: int
@@ -227,14 +191,23 @@ class CycleReport:
     hertz: bool = False      # Hertz contacts acted (the caller may compare stiffnesses)
 
 
-def _finite_positive(name, value):
+def _named(quantity):
+    """A quantity's code (errors.REASONS) as the engine's plain text names it."""
+    return quantity.replace("_", " ")
+
+
+def _finite_positive(quantity, value, **where):
     if not (math.isfinite(value) and value > 0.0):
-        raise EngineError(f"{name} must be a finite number greater than zero (got {value:g})")
+        raise EngineError("not_positive", f"the {_named(quantity)} must be a finite number "
+                          f"greater than zero (got {value:g})", quantity=quantity, value=value,
+                          **where)
 
 
-def _type(name, value):
+def _type(quantity, value):
     if int(value) != value or not 1 <= value <= N_TYPES:
-        raise EngineError(f"{name} must be a whole number from 1 to {N_TYPES} (got {value:g})")
+        raise EngineError("not_in_range", f"the {_named(quantity)} must be a whole number from "
+                          f"1 to {N_TYPES} (got {value:g})", quantity=quantity, value=value,
+                          low=1, high=N_TYPES)
     return int(value)
 
 
@@ -297,16 +270,14 @@ class _Watch:
         self.warned = False
 
     def look(self, sim, targets, stats):
-        """The chunk's ``stats`` from the step loop (its count of servo swings is cleared)."""
+        """The chunk's ``stats`` from the step loop (its count of servo swings is cleared);
+        the data of a run blowing up (errors.REASONS' blowing_up), else None."""
         ke = stats.item(STAT_KINETIC)
         last, self.ke = self.ke, ke
         if last is not None and ke > self.GROWTH * last and ke > self._elastic(sim):
             self.growing += 1
             if self.growing >= self.CHUNKS:
-                return ("the kinetic energy grew more than tenfold in each of the last "
-                        f"{self.CHUNKS} chunks, past the elastic energy, by cycle {{at}}: the "
-                        f"run is blowing up. Reduce FRAction (now "
-                        f"{sim.scene.time_step_fraction:g}) or the stiffness")
+                return {"chunks": self.CHUNKS, "fraction": sim.scene.time_step_fraction}
         else:
             self.growing = 0
         swings = stats.item(STAT_SERVO_SWINGS)
@@ -315,22 +286,25 @@ class _Watch:
             if targets and not self.warned and swings >= self.SWINGS:
                 self.warned = True
                 servo = sim.scene.servo
-                sim.notes.append(
-                    f"warning: the servo is hunting: its strain rate jumped between +edmax and "
-                    f"-edmax ({servo.max_strain_rate:g}) {int(swings)} times in the last chunk; "
-                    f"reduce GAIN (now {servo.gain:g})")
+                sim.notes.append(Note(
+                    "servo_hunting", f"the servo is hunting: its strain rate jumped between its "
+                    f"limits +-{servo.max_strain_rate:g} {int(swings)} times in the last chunk; "
+                    f"reduce its gain (now {servo.gain:g})", swings=int(swings),
+                    rate_limit=servo.max_strain_rate, gain=servo.gain))
         return None
 
 
 class Simulation:
     def __init__(self, lengths, max_spheres: int, box_request: int = 0, seed: int = DEFAULT_SEED):
         lengths = [float(v) for v in lengths]
-        for axis, (k, v) in enumerate(zip("xyz", lengths)):
-            _finite_positive(f"{k}max", v)
+        for axis, v in enumerate(lengths):
+            _finite_positive("cell_width", v, axis=axis)
             if not WIDTH_RANGE[0] <= v <= WIDTH_RANGE[1]:
                 raise OutOfRange("cell_width", v, *WIDTH_RANGE, axis=axis)
         if int(max_spheres) != max_spheres or max_spheres < 1:
-            raise EngineError(f"nball must be a whole number of at least 1 (got {max_spheres:g})")
+            raise EngineError("not_whole", f"the sphere limit must be a whole number of at "
+                              f"least 1 (got {max_spheres:g})", quantity="sphere_limit",
+                              value=max_spheres, low=1)
         if int(box_request) != box_request or box_request < 0:
             raise OutOfRange("box_request", box_request, 0)
         self.scene = Scene(cell=Cell(np.array(lengths)), max_spheres=int(max_spheres),
@@ -346,13 +320,13 @@ class Simulation:
     # ----- materials and settings -------------------------------------------------------
     def set_radius(self, radius, size_type):
         _finite_positive("radius", radius)
-        t = _type("isize", size_type)
+        t = _type("size_type", size_type)
         self._check_scale(radius, t)
         self.scene.materials.radius[t] = radius
 
     def set_density(self, density, size_type):
         _finite_positive("density", density)
-        t = _type("isize", size_type)
+        t = _type("size_type", size_type)
         s = self.scene.spheres
         radii = set(s.radius[s.size_type == t].tolist()) if s.count else set()
         table = self.scene.materials.radius[t]
@@ -378,37 +352,45 @@ class Simulation:
                              size_type=size_type)
 
     def _pair_table(self, table, value, a, b):
-        a = _type("isurf", a)
-        b = _type("jsurf", b)
+        a = _type("surface_type", a)
+        b = _type("second_surface_type", b)
         table[a, b] = value
         table[b, a] = value
 
     def set_normal_stiffness(self, k, a, b):
-        _finite_positive("normal stiffness", k)
+        _finite_positive("normal_stiffness", k)
         self._pair_table(self.scene.materials.normal_stiffness, k, a, b)
 
     def set_shear_stiffness(self, k, a, b):
-        _finite_positive("shear stiffness", k)
+        _finite_positive("shear_stiffness", k)
         self._pair_table(self.scene.materials.shear_stiffness, k, a, b)
 
     def set_friction(self, mu, a, b):
         if not (math.isfinite(mu) and mu >= 0.0):
-            raise EngineError(f"friction coefficient must be finite and not negative (got {mu:g})")
+            raise EngineError("negative", f"friction coefficient must be finite and not "
+                              f"negative (got {mu:g})", quantity="friction", value=mu)
         self._pair_table(self.scene.materials.friction, mu, a, b)
 
     def set_damping(self, fraction, frequency, mass_off, stiffness_off, dashpot=None):
         """Rayleigh damping; ``dashpot``: how the contact dashpots are written (a name of
         dashpots.VARIANTS), None to keep the current one."""
         if not (math.isfinite(fraction) and fraction >= 0.0):
-            raise EngineError(f"damping fraction must be finite and not negative (got {fraction:g})")
+            raise EngineError("negative", f"damping fraction must be finite and not negative "
+                              f"(got {fraction:g})", quantity="damping_fraction", value=fraction)
         if not (math.isfinite(frequency) and frequency >= 0.0):
-            raise EngineError(f"damping frequency must be finite and not negative (got {frequency:g})")
-        for name, v in (("imass", mass_off), ("istiff", stiffness_off)):
+            raise EngineError("negative", f"damping frequency must be finite and not negative "
+                              f"(got {frequency:g})", quantity="damping_frequency",
+                              value=frequency)
+        for name, v in (("mass_damping_off", mass_off), ("stiffness_damping_off",
+                                                          stiffness_off)):
             if v not in (0, 1):
-                raise EngineError(f"{name} must be 0 (on) or 1 (off) (got {v:g})")
+                raise EngineError("not_in_range", f"the {_named(name)} switch must be 0 (on) "
+                                  f"or 1 (off) (got {v:g})", quantity=name, value=v, low=0,
+                                  high=1)
         if dashpot is not None and dashpot not in DASHPOT_VARIANTS:
-            raise EngineError(f"no dashpot variant {dashpot!r} (one of "
-                              f"{', '.join(DASHPOT_VARIANTS)})")
+            raise EngineError("unknown_name", f"no dashpot variant {dashpot!r} (one of "
+                              f"{', '.join(DASHPOT_VARIANTS)})", quantity="dashpot",
+                              value=dashpot, known=tuple(DASHPOT_VARIANTS))
         d = self.scene.damping
         if dashpot is not None:
             d.dashpot = DASHPOT_VARIANTS[dashpot]
@@ -417,57 +399,72 @@ class Simulation:
 
     def set_time_step_fraction(self, f):
         if not (math.isfinite(f) and 0.0 < f <= 1.0):
-            raise EngineError(f"the time-step fraction must lie in (0, 1] (got {f:g})")
+            raise EngineError("not_in_range", f"the time-step fraction must lie in (0, 1] "
+                              f"(got {f:g})", quantity="time_step_fraction", value=f, low=0.0,
+                              high=1.0)
         self.scene.time_step_fraction = float(f)
 
     def set_strain_rate(self, ed11, ed22, ed33, ed12, ed23=0.0, ed31=0.0):
         rates = np.array([ed11, ed22, ed33, ed12], dtype=float)
         if not np.all(np.isfinite(rates)) or not (math.isfinite(ed23) and math.isfinite(ed31)):
-            raise EngineError("strain rates must be finite numbers")
+            raise EngineError("not_finite", "strain rates must be finite numbers",
+                              quantity="strain_rate")
         self.scene.cell.strain_rate[:] = rates
         return ed23 != 0.0 or ed31 != 0.0   # caller may warn: TRUBAL ignores them
 
     def set_servo_gain(self, gain, max_rate):
         if not math.isfinite(gain):
-            raise EngineError(f"the servo gain must be a finite number (got {gain:g})")
+            raise EngineError("not_finite", f"the servo gain must be a finite number (got "
+                              f"{gain:g})", quantity="servo_gain", value=gain)
         if not (math.isfinite(max_rate) and max_rate >= 0.0):
-            raise EngineError(f"the strain-rate limit edmax must be finite and not negative "
-                              f"(got {max_rate:g})")
+            raise EngineError("negative", f"the servo's strain-rate limit must be finite and "
+                              f"not negative (got {max_rate:g})", quantity="rate_limit",
+                              value=max_rate)
         self.scene.servo.gain, self.scene.servo.max_strain_rate = float(gain), float(max_rate)
 
     def set_servo_mode(self, mode):
         if mode not in (0, 1):
-            raise EngineError(f"servo mode must be 0 or 1 (got {mode:g})")
+            raise EngineError("not_in_range", f"servo mode must be 0 or 1 (got {mode:g})",
+                              quantity="servo_mode", value=mode, low=0, high=1)
         self.scene.servo.mode = int(mode)
 
     def set_lubrication(self, viscosity, method="direct", grid=20, hmin=0.1, hmax=1.0, tol=None):
         """VIScosity: pore-fluid lubrication between pairs closer than hmax (0 = off)."""
         from ..lubrication.constants import METHOD_NAMES
         if not (math.isfinite(viscosity) and viscosity >= 0.0):
-            raise EngineError(f"the viscosity must be finite and not negative (got {viscosity:g})")
+            raise EngineError("negative", f"the viscosity must be finite and not negative "
+                              f"(got {viscosity:g})", quantity="viscosity", value=viscosity)
         name = str(method).lower()
         if name not in METHOD_NAMES:
-            raise EngineError(f"unknown lubrication method {method!r}: use one of "
-                              f"{', '.join(METHOD_NAMES)}")
+            raise EngineError("unknown_name", f"unknown lubrication method {method!r}: use "
+                              f"one of {', '.join(METHOD_NAMES)}",
+                              quantity="lubrication_method", value=method,
+                              known=tuple(METHOD_NAMES))
         if int(grid) != grid or not 2 <= grid <= MAX_REYNOLDS_GRID:
-            raise EngineError(f"the grid must be a whole number from 2 to {MAX_REYNOLDS_GRID} "
-                              f"(got {grid:g}); 20 is the thesis's, 80 is already within "
-                              f"0.01% of the exact squeeze force")
+            raise EngineError("not_in_range", f"the grid must be a whole number from 2 to "
+                              f"{MAX_REYNOLDS_GRID} (got {grid:g}); 20 is the thesis's, 80 is "
+                              f"already within 0.01% of the exact squeeze force",
+                              quantity="reynolds_grid", value=grid, low=2,
+                              high=MAX_REYNOLDS_GRID)
         for k, v in (("hmin", hmin), ("hmax", hmax)):
             if not math.isfinite(v):
-                raise EngineError(f"{k} must be a finite number (got {v:g})")
+                raise EngineError("not_finite", f"{k} must be a finite number (got {v:g})",
+                                  quantity=k, value=v)
         if not 0.0 < hmin < hmax:
-            raise EngineError(f"the film limits must satisfy 0 < hmin < hmax (got hmin {hmin:g}, "
-                              f"hmax {hmax:g})")
+            raise EngineError("film_limits", f"the film limits must satisfy 0 < hmin < hmax "
+                              f"(got hmin {hmin:g}, hmax {hmax:g})", hmin=hmin, hmax=hmax)
         if tol is not None and not (math.isfinite(tol) and 0.0 < tol < 1.0):
-            raise EngineError(f"TOL must lie between 0 and 1 (got {tol:g})")
+            raise EngineError("not_in_range", f"the solver tolerance must lie between 0 and "
+                              f"1 (got {tol:g})", quantity="tolerance", value=tol, low=0.0,
+                              high=1.0)
         if name == "database" and viscosity > 0.0:
             from ..lubrication.database import DatabaseSpec
             table_hmin = DatabaseSpec().hmin
             if abs(hmin - table_hmin) > 1e-12:
-                raise EngineError(f"METHOD database: the table was computed with HMIN "
-                                  f"{table_hmin:g}, so HMIN {hmin:g} cannot be used with it "
-                                  f"(use METHOD direct or closed for another HMIN)")
+                raise EngineError("database_hmin", f"the database of lubrication forces was "
+                                  f"computed with hmin {table_hmin:g}, so hmin {hmin:g} cannot "
+                                  f"be used with it (the direct and closed methods take any)",
+                                  hmin=hmin, table_hmin=table_hmin)
         lub = self.scene.lubrication
         before = self._reach() if self.scene.spheres.count else None
         lub.viscosity, lub.method, lub.grid = float(viscosity), METHOD_NAMES[name], int(grid)
@@ -559,15 +556,17 @@ class Simulation:
     def _check_room(self, n):
         have = self.scene.spheres.count
         if have + n > self.scene.max_spheres:
-            raise EngineError(f"{n} more spheres would exceed the limit of {self.scene.max_spheres} "
-                              f"set by Start ({have} exist)")
+            raise EngineError("sphere_limit_reached", f"{n} more spheres would exceed the "
+                              f"limit of {self.scene.max_spheres} ({have} exist)", more=n,
+                              limit=self.scene.max_spheres, existing=have)
 
     def _new_sphere_props(self, size_type, surface_type):
-        t = _type("isize", size_type)
-        _type("isurf", surface_type)
+        t = _type("size_type", size_type)
+        _type("surface_type", surface_type)
         r = self.scene.materials.radius[t]
         if r <= 0.0:
-            raise EngineError(f"no radius is defined for size type {t}: give RAdius r {t} first")
+            raise EngineError("no_radius", f"no radius is defined for size type {t}",
+                              size_type=t)
         self._check_scale(float(r), t)
         rho = self.scene.materials.density[t]
         return t, r, 4.0 / 3.0 * np.pi * rho * r ** 3
@@ -575,7 +574,8 @@ class Simulation:
     def generate(self, n, size_type, surface_type, max_tries=None):
         """Place n spheres at random without overlap; returns (placed, tries)."""
         if int(n) != n or n < 0:
-            raise EngineError(f"the number of spheres must be a whole number >= 0 (got {n:g})")
+            raise EngineError("not_whole", f"the number of spheres must be a whole number >= 0 "
+                              f"(got {n:g})", quantity="spheres", value=n, low=0)
         n = int(n)
         self._check_room(n)
         t, r, m = self._new_sphere_props(size_type, surface_type)
@@ -583,8 +583,9 @@ class Simulation:
         # in 2-D mode every centre lies on the mid-plane: z is no width a sphere must fit in
         widths = cell.lengths[:2] if self.planar else cell.lengths
         if 2 * r >= widths.min():
-            raise EngineError(f"spheres of radius {r:g} do not fit in a cell of width "
-                              f"{widths.min():g}")
+            raise EngineError("too_wide", f"spheres of radius {r:g} do not fit in a cell of "
+                              f"width {widths.min():g}", radius=float(r),
+                              width=float(widths.min()))
         memory = memory_bytes()
         if (self.scene.spheres.count + n) * BYTES_PER_SPHERE > memory:
             raise OutOfRange("spheres", self.scene.spheres.count + n, None,
@@ -596,8 +597,8 @@ class Simulation:
         try:
             placed_all, tries = self._place(n, r, planar_z, s.position, s.radius, max_tries)
         except MemoryError:
-            raise EngineError(f"there is not enough free memory to place {n} more spheres; "
-                              f"generate fewer at a time") from None
+            raise EngineError("no_memory", f"there is not enough free memory to place {n} "
+                              f"more spheres; generate fewer at a time", more=n) from None
         pts = np.concatenate(placed_all) if placed_all else np.zeros((0, 3))
         s.append(pts, r, m, t, int(surface_type))
         self.scene.contacts.valid = False
@@ -625,7 +626,9 @@ class Simulation:
 
     def discard_random(self, n):
         if int(n) != n or n < 0:
-            raise EngineError(f"Gen Seed needs a whole number >= 0 (got {n:g})")
+            raise EngineError("not_whole", f"the count of random numbers to discard must be "
+                              f"a whole number >= 0 (got {n:g})", quantity="draws", value=n,
+                              low=0)
         # TRUBAL draws one number at a time; we discard n uniform draws (each takes one step
         # of the generator, so advancing it leaves the state drawing them would)
         self.rng.bit_generator.advance(int(n))
@@ -633,13 +636,15 @@ class Simulation:
     def create(self, x, y, z, size_type, surface_type):
         """Place one sphere; returns the numbers (0-based) of spheres it overlaps (allowed,
         but odd)."""
-        for name, v in (("x", x), ("y", y), ("z", z)):
+        for k, (name, v) in enumerate((("x", x), ("y", y), ("z", z))):
             if not math.isfinite(v):
-                raise EngineError(f"{name} must be a finite number")
+                raise EngineError("not_finite", f"{name} must be a finite number",
+                                  quantity="coordinate", value=v, axis=k)
         L = self.scene.cell.lengths
         for k, (name, v) in enumerate((("x", x), ("y", y), ("z", z))):
             if not 0.0 <= v < L[k]:
-                raise EngineError(f"{name} = {v:g} lies outside the cell [0, {L[k]:g})")
+                raise EngineError("outside_cell", f"{name} = {v:g} lies outside the cell "
+                                  f"[0, {L[k]:g})", axis=k, value=v, width=float(L[k]))
         self._check_room(1)
         t, r, m = self._new_sphere_props(size_type, surface_type)
         s = self.scene.spheres
@@ -660,9 +665,11 @@ class Simulation:
     def set_gravity(self, gx, gy, gz):
         g = np.array([gx, gy, gz], dtype=float)
         if not np.all(np.isfinite(g)):
-            raise EngineError("gravity components must be finite numbers")
+            raise EngineError("not_finite", "gravity components must be finite numbers",
+                              quantity="gravity")
         if self.planar and g[2] != 0.0:
-            raise EngineError("in 2-D mode the spheres cannot move in z: give gz = 0")
+            raise EngineError("planar_gravity", "in planar mode the spheres cannot move in z: "
+                              "the gravity's z component must be 0", gravity=tuple(g.tolist()))
         self.scene.gravity = g
 
     def set_fixity(self, flags, index=None):
@@ -670,17 +677,18 @@ class Simulation:
         sphere number ``index`` (0-based, as made) or of every sphere (None).  Velocities are not changed."""
         flags = [int(f) for f in flags]
         if len(flags) != 6 or any(f not in (0, 1) for f in flags):
-            raise EngineError("the six Fix flags must each be 0 (free) or 1 (held)")
+            raise EngineError("fixity_flags", "the six fixity flags must each be 0 (free) or "
+                              "1 (held)", flags=tuple(flags))
         s = self.scene.spheres
         if s.count == 0:
-            raise EngineError("there are no spheres to fix: GENerate or CReat some first")
+            raise EngineError("no_spheres", "there are no spheres to fix", purpose="fix")
         if index is None:
             s.fixity[:, :] = np.array(flags, np.uint8)
         else:
             at = s.storage_index(index)
             if at < 0:
-                raise EngineError(f"there is no sphere {index + 1}: spheres are numbered 1 to "
-                                  f"{s.count} (PRint Balls lists them)")
+                raise EngineError("no_sphere", f"there is no sphere {index + 1}: spheres are "
+                                  f"numbered 1 to {s.count}", number=index + 1, count=s.count)
             s.fixity[at, :] = np.array(flags, np.uint8)
 
     def zero_velocities(self):
@@ -695,10 +703,12 @@ class Simulation:
         in 2-D); they are moved to the mid-plane."""
         s = self.scene.spheres
         if s.count and np.ptp(s.position[:, 2]) > 1e-12 * self.scene.cell.lengths[2]:
-            raise EngineError("spheres at different z already exist; give 2-D before GENerate "
-                              "and CReat (2-D mode puts every sphere on the mid-plane)")
+            raise EngineError("planar_spread", "spheres at different z already exist; planar "
+                              "mode must come before any sphere is made (it puts every sphere "
+                              "on the mid-plane)")
         if self.scene.gravity[2] != 0.0:
-            raise EngineError("gravity has a z component; in 2-D mode give GRAvity gx gy 0 first")
+            raise EngineError("planar_tilted", "gravity has a z component, which planar mode "
+                              "cannot have", gravity=tuple(self.scene.gravity.tolist()))
         self.planar = True
         if s.count:
             s.position[:, 2] = 0.5 * self.scene.cell.lengths[2]
@@ -708,10 +718,12 @@ class Simulation:
         self._layout = None
 
     def set_hertz(self, gmod, poiss, size_type):
-        _finite_positive("the shear modulus gmod", gmod)
+        _finite_positive("shear_modulus", gmod)
         if not (math.isfinite(poiss) and -1.0 < poiss < 0.5):
-            raise EngineError(f"Poisson's ratio must lie in (-1, 0.5) (got {poiss:g})")
-        t = _type("isize", size_type)
+            raise EngineError("not_in_range", f"Poisson's ratio must lie in (-1, 0.5) (got "
+                              f"{poiss:g})", quantity="poisson_ratio", value=poiss, low=-1.0,
+                              high=0.5)
+        t = _type("size_type", size_type)
         self.scene.materials.hertz_shear_modulus[t] = gmod
         self.scene.materials.hertz_poisson[t] = poiss
 
@@ -754,16 +766,19 @@ class Simulation:
         s = self.scene.spheres
         ly = self.scene.cell.lengths[1]
         if not (math.isfinite(ybot) and math.isfinite(ytop) and 0.0 <= ybot < ytop <= ly):
-            raise EngineError(f"the wall positions must satisfy 0 <= ybot < ytop <= {ly:g} "
-                              f"(got {ybot:g}, {ytop:g})")
+            raise EngineError("wall_positions", f"the wall positions must satisfy 0 <= bottom "
+                              f"< top <= {ly:g} (got {ybot:g}, {ytop:g})", bottom=ybot, top=ytop,
+                              height=float(ly))
         if s.count == 0:
-            raise EngineError("there are no spheres for the walls to capture: the walls are made "
-                              "of the spheres the planes cut, so make a compacted sample first")
+            raise EngineError("nothing_to_capture", "there are no spheres for the walls to "
+                              "capture: the walls are made of the spheres the planes cut, so "
+                              "make a compacted sample first")
         member = wall_logic.capture(s.position, s.radius, ybot, ytop)
         nb, nt = int((member == 1).sum()), int((member == 2).sum())
         if nb == 0 or nt == 0:
-            raise EngineError(f"the plane y = {ybot if nb == 0 else ytop:g} cuts no sphere, so that "
-                              f"wall would be empty; choose a plane through the sample")
+            y = ybot if nb == 0 else ytop
+            raise EngineError("empty_wall", f"the plane y = {y:g} cuts no sphere, so that wall "
+                              f"would be empty; choose a plane through the sample", y=y)
         w = self.scene.walls
         w.on = True
         w.member = member
@@ -774,29 +789,32 @@ class Simulation:
 
     def _walls_needed(self):
         if not self.scene.walls.on:
-            raise EngineError("no walls exist yet: give WALL Pos ybot ytop first")
+            raise EngineError("no_walls", "no walls exist yet")
         return self.scene.walls
 
     def set_wall_gain(self, g):
         if not (math.isfinite(g) and g >= 0.0):
-            raise EngineError(f"the wall gain must be finite and not negative (got {g:g})")
+            raise EngineError("negative", f"the wall gain must be finite and not negative "
+                              f"(got {g:g})", quantity="wall_gain", value=g)
         self.scene.walls.gain = float(g)
 
     def set_wall_stress(self, sig):
         if not math.isfinite(sig):
-            raise EngineError("the wall normal stress must be a finite number")
+            raise EngineError("not_finite", "the wall normal stress must be a finite number",
+                              quantity="wall_stress", value=sig)
         self.scene.walls.normal_stress = float(sig)
         self.scene.walls.servo = True
 
     def set_wall_max_velocity(self, v):
         if not (math.isfinite(v) and v >= 0.0):
-            raise EngineError(f"the wall velocity limit must be finite and not negative "
-                              f"(got {v:g})")
+            raise EngineError("negative", f"the wall velocity limit must be finite and not "
+                              f"negative (got {v:g})", quantity="wall_velocity_limit", value=v)
         self.scene.walls.max_velocity = float(v)
 
     def set_wall_x_velocity(self, vbot, vtop):
         if not (math.isfinite(vbot) and math.isfinite(vtop)):
-            raise EngineError("the wall x velocities must be finite numbers")
+            raise EngineError("not_finite", "the wall x velocities must be finite numbers",
+                              quantity="wall_x_velocity")
         self.scene.walls.x_velocity[:] = (vbot, vtop)
 
     # the axes, and the whole state: what a protocol that measures and then puts everything
@@ -826,10 +844,11 @@ class Simulation:
         if sorted(perm) != [0, 1, 2]:
             raise ValueError(f"not a permutation of the axes 0, 1, 2: {perm}")
         if self.scene.cell.shear_step != 0.0:
-            raise EngineError("the axes cannot be relabelled while the cell has a shear step "
-                              "(it belongs to x across y)")
+            raise EngineError("axes_sheared", "the axes cannot be relabelled while the cell has "
+                              "a shear step (it belongs to x across y)", perm=perm)
         if self.planar:
-            raise EngineError("the axes cannot be relabelled in 2-D mode (its plane is x-y)")
+            raise EngineError("axes_planar", "the axes cannot be relabelled in planar mode (its "
+                              "plane is x-y)", perm=perm)
         self._permute(perm)
 
     def copy_state(self):
@@ -960,12 +979,16 @@ class Simulation:
         skin, margin, reach = self._reach_of(rmin, rmax, float(widths.min()))
         if widths.min() <= 2.0 * reach or skin < 1e-3 * rmin:
             lub = self.scene.lubrication
-            what = (f"2 x largest radius + HMAX = {2.0 * rmax + lub.hmax:.4g}" if lub.on
+            what = (f"2 x largest radius + hmax = {2.0 * rmax + lub.hmax:.4g}" if lub.on
                     else f"2 x largest radius = {2.0 * rmax:.4g}")
-            raise EngineError(f"the cell (smallest width {widths.min():.4g}) has shrunk to twice "
-                              f"the interaction range ({what}) or below: the periodic images "
-                              f"of a sphere would touch it. Use a larger cell (more spheres)"
-                              + (" or a smaller HMAX" if lub.on else ""))
+            raise EngineError("cell_too_small", f"the cell (smallest width "
+                              f"{widths.min():.4g}) has shrunk to twice the interaction range "
+                              f"({what}) or below: the periodic images of a sphere would touch "
+                              f"it. Use a larger cell (more spheres)"
+                              + (" or a smaller hmax" if lub.on else ""),
+                              width=float(widths.min()), reach=2.0 * rmax + (
+                                  lub.hmax if lub.on else 0.0),
+                              hmax=lub.hmax if lub.on else None)
         layout, note = neighbors.box_layout(cell.lengths, reach, s.count, self.scene.box_request)
         if self.planar:
             layout = layout.copy()
@@ -1081,8 +1104,8 @@ class Simulation:
                                 mat.shear_stiffness, mat.hertz_shear_modulus, sc.gravity,
                                 sc.cell.strain_rate, servo.max_strain_rate, bool(targets))
         if not summary[8]:
-            raise EngineError(f"a surface type lies outside 1 to {N_TYPES}: the scene is "
-                              f"damaged")
+            raise EngineError("damaged_types", f"a surface type lies outside 1 to {N_TYPES}: "
+                              f"the scene is damaged", high=N_TYPES)
         return summary
 
     def check_cycle(self, targets: dict):
@@ -1094,23 +1117,23 @@ class Simulation:
         summary = self._summary(targets)
         count, mass_ok, critical = summary[:3]
         if count == 0:
-            raise EngineError("there are no spheres: GENerate or CReat some first")
+            raise EngineError("no_spheres", "there are no spheres", purpose="cycle")
         if not mass_ok:
             s = self.scene.spheres
             types = sorted(set(int(t) for t in s.size_type[s.mass <= 0.0]))
             rho = self.scene.materials.density
             unset = [t for t in types if rho[t] <= 0.0]
             if unset:
-                raise EngineError(f"no density is defined for size type(s) {unset}: give "
-                                  f"Density first")
+                raise EngineError("no_density", f"no density is defined for size type(s) "
+                                  f"{unset}", size_types=unset)
             low = s.mass <= 0.0
-            raise EngineError(f"spheres of size type(s) {types} have a zero mass although their "
-                              f"density is set: their radius (smallest "
+            raise EngineError("zero_mass", f"spheres of size type(s) {types} have a zero mass "
+                              f"although their density is set: their radius (smallest "
                               f"{float(s.radius[low].min()):g}) is too small for the number "
-                              f"format")
+                              f"format", size_types=types, radius=float(s.radius[low].min()))
         if not math.isfinite(critical):
-            raise EngineError("no contact stiffness is defined for the surface types present: "
-                              "give Normal and SHear first")
+            raise EngineError("no_stiffness", "no contact stiffness is defined for the surface "
+                              "types present")
         sc = self.scene
         key = (tuple(targets.items()), sc.servo.mode)
         packed = getattr(self, "_targets_packed", None)
@@ -1118,20 +1141,24 @@ class Simulation:
         if packed is None or packed[0] != key or 0.0 in targets.values():
             why = check_targets(targets, sc.servo.mode)
             if why:
-                raise EngineError(why)
+                raise EngineError("servo_targets", why, targets=tuple(sorted(targets)),
+                                  mode=sc.servo.mode, why=why)
             # kept while the targets stay the same (the step loop only reads them)
             packed = self._targets_packed = (key, pack_targets(targets))
         dt = sc.time_step_fraction * critical
         if not dt > 0.0:
-            raise EngineError(f"the time step underflows to {dt:g} (fraction "
-                              f"{sc.time_step_fraction:g} of the critical {critical:.4g}): the "
-                              f"spheres would never move; give a larger FRAction")
+            raise EngineError("time_step_underflow", f"the time step underflows to {dt:g} "
+                              f"(fraction {sc.time_step_fraction:g} of the critical "
+                              f"{critical:.4g}): the spheres would never move; give a larger "
+                              f"time-step fraction", time_step=dt,
+                              fraction=sc.time_step_fraction, critical=critical)
         # a strain rate that changes the cell by more than 5% in one step is no loading
         worst = summary[9] * dt
         if not math.isfinite(worst) or worst > 0.05:
-            raise EngineError(f"the strain rates would change the cell by {worst:.3g} of its size "
-                              f"in one step (time step {dt:.4g}); keep |rate| x dt below 0.05 "
-                              f"(GRID, or edmax of GAIN under servo)")
+            raise EngineError("strain_too_fast", f"the strain rates would change the cell by "
+                              f"{worst:.3g} of its size in one step (time step {dt:.4g}); keep "
+                              f"|rate| x dt below 0.05 (the cell's strain rates, or the servo's "
+                              f"rate limit)", change=worst, time_step=dt)
         self._check_dashpots(dt)
         return dt, summary, packed[1]
 
@@ -1292,11 +1319,12 @@ class Simulation:
         targets = targets or {}
         if n.__class__ is not int:
             if not math.isfinite(n) or int(n) != n:
-                raise EngineError(f"the number of cycles must be a whole number >= 0 (got "
-                                  f"{n:g})")
+                raise EngineError("not_whole", f"the number of cycles must be a whole number "
+                                  f">= 0 (got {n:g})", quantity="cycles", value=n, low=0)
             n = int(n)
         if n < 0:
-            raise EngineError(f"the number of cycles must be a whole number >= 0 (got {n})")
+            raise EngineError("not_whole", f"the number of cycles must be a whole number >= 0 "
+                              f"(got {n})", quantity="cycles", value=n, low=0)
         sc = self.scene
         plan = self._plan if resume else None
         if plan is None or plan.scene is not sc or plan.at != sc.cycle or plan.has_zero \
@@ -1342,22 +1370,27 @@ class Simulation:
                     at = sc.cycle
                     self._recover()
                     kept = f"; the state is kept as it was at cycle {sc.cycle}"
+                    fraction = sc.time_step_fraction
                     if status == STATUS_NONFINITE:
                         raise InstabilityError(
-                            f"the forces became non-finite at cycle {at}: the run is "
-                            f"numerically unstable. Reduce FRAction (now "
-                            f"{sc.time_step_fraction:g}), the stiffness ratio between surface "
-                            f"types, the damping, or the servo GAIN" + kept)
+                            "non_finite", f"the forces became non-finite at cycle {at}: the "
+                            f"run is numerically unstable. Reduce the time-step fraction (now "
+                            f"{fraction:g}), the stiffness ratio between surface types, the "
+                            f"damping, or the servo's gain" + kept,
+                            at=at, kept=sc.cycle, fraction=fraction)
                     if status == STATUS_OVERLAP:
+                        overlap = float(stats[2])
                         raise InstabilityError(
-                            f"an overlap reached {stats[2]:.2f} of the smaller radius at cycle "
-                            f"{at} (limit {OVERLAP_LIMIT}): contacts this deep mean the "
-                            f"springs are too soft for the load, the time step too large "
-                            f"(FRAction {sc.time_step_fraction:g}) or the servo too aggressive "
-                            f"(GAIN, edmax)" + kept)
+                            "overlap", f"an overlap reached {overlap:.2f} of the smaller radius "
+                            f"at cycle {at} (limit {OVERLAP_LIMIT}): contacts this deep mean "
+                            f"the springs are too soft for the load, the time step too large "
+                            f"(fraction {fraction:g}) or the servo too aggressive (its gain, "
+                            f"its rate limit)" + kept, overlap=overlap, limit=OVERLAP_LIMIT,
+                            at=at, kept=sc.cycle, fraction=fraction)
                     raise InstabilityError(
-                        f"a cell width stopped being finite and positive at cycle {at}: the "
-                        f"strain rates (GRID, or the servo's edmax) are far too large" + kept)
+                        "cell_lost", f"a cell width stopped being finite and positive at cycle "
+                        f"{at}: the strain rates (the cell's, or the servo's rate limit) are "
+                        f"far too large" + kept, at=at, kept=sc.cycle)
                 # the watch has something to weigh only after a jump in kinetic energy or a
                 # servo swing; a quiet chunk is settled here, without the call
                 ke = stats.item(STAT_KINETIC)
@@ -1367,8 +1400,12 @@ class Simulation:
                     if why:
                         at = sc.cycle
                         self._recover()
-                        raise InstabilityError(why.format(at=at) + f"; the state is kept as it "
-                                               f"was at cycle {sc.cycle}")
+                        raise InstabilityError(
+                            "blowing_up", f"the kinetic energy grew more than tenfold in each "
+                            f"of the last {why['chunks']} chunks, past the elastic energy, by "
+                            f"cycle {at}: the run is blowing up. Reduce the time-step fraction "
+                            f"(now {why['fraction']:g}) or the stiffness; the state is kept as "
+                            f"it was at cycle {sc.cycle}", at=at, kept=sc.cycle, **why)
                 else:
                     watch.ke, watch.growing = ke, 0
                 rec.log.append((plan, steps))
@@ -1490,8 +1527,9 @@ class Simulation:
         if type(planar) is not bool or not (win is None or (
                 isinstance(win, list) and len(win) == 6
                 and all(type(v) in (int, float) and math.isfinite(v) for v in win))):
-            raise snapshot.SnapshotError(f"{path} holds an impossible state: its 2-D flag or "
-                                         f"Window is malformed", "invalid")
+            raise snapshot.SnapshotError(f"{path} holds an impossible state: its planar flag "
+                                         f"or window is malformed", "invalid", "planar_window",
+                                         path=path)
         sim.planar = planar
         sim.window = None if win is None else tuple(float(v) for v in win)
         sim.box_note = ""

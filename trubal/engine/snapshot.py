@@ -50,11 +50,14 @@ class SnapshotError(Exception):
     ``kind`` says which way: "missing" (no such file or not readable), "foreign" (not a
     trubal snapshot), "damaged" (truncated, or fails its checksum), "version" (another
     format version, or a malformed version field), "invalid" (passes its checksum but holds
-    values no run can have)."""
+    values no run can have).  ``reason`` and ``data`` say more where the caller words it
+    (errors.py): "planar_window" (data: path), its planar flag or window is malformed."""
 
-    def __init__(self, message, kind="damaged"):
+    def __init__(self, message, kind="damaged", reason="", **data):
         super().__init__(message)
         self.kind = kind
+        self.reason = reason
+        self.data = data
 
 
 def _checksum(arrays: dict) -> np.ndarray:
