@@ -5,6 +5,8 @@ import io
 import numpy as np
 import pytest
 
+from trubal.engine.errors import EngineError
+from trubal.engine.simulation import Simulation
 from trubal.session import Options, Session
 
 SETUP = """start 24 24 24 27 200 0
@@ -166,3 +168,32 @@ def test_a_loose_sample_just_generated_gets_a_note(tmp_path):
     r, text = probe_text(s, out, "e11")
     assert r["contacts"] == 0
     assert "  note: no contact carries force: there is no assembly to measure" in text
+
+
+def test_the_engine_primitives_of_the_probe(tmp_path):
+    """What trubal.probe runs on: copy_state / restore_state put the state back bit for bit
+    (once), and permute_axes relabels the axes, refusing a sheared cell and planar mode."""
+    s, _, _ = session(tmp_path, COMPACTING)
+    sim = s.sim
+    before = [a.copy() for a in _arrays(sim)]
+    kept = sim.copy_state()
+    sim.permute_axes((1, 2, 0))
+    assert np.array_equal(sim.scene.spheres.position, before[0][:, [1, 2, 0]])
+    sim.cycle(30)
+    sim.restore_state(kept)
+    for x, y in zip(before, _arrays(sim)):
+        assert np.array_equal(x, y)
+    with pytest.raises(ValueError):
+        sim.restore_state(kept)
+    with pytest.raises(ValueError):
+        sim.permute_axes((0, 0, 1))
+    sim.set_strain_rate(0.0, 0.0, 0.0, 1e-3)
+    sim.cycle(5)
+    with pytest.raises(EngineError) as e:
+        sim.permute_axes((2, 0, 1))
+    assert e.value.reason == "axes_sheared"
+    flat = Simulation([24.0] * 3, 5)
+    flat.set_planar()
+    with pytest.raises(EngineError) as e:
+        flat.permute_axes((2, 0, 1))
+    assert e.value.reason == "axes_planar"
