@@ -4,6 +4,7 @@ word as the manual writes it (its capitals the shortest form: FRAction, RAdius, 
 Its refusals carry what went wrong as data, and the interpreter (trubal/refusals.py) words
 them; every code the engine may raise is worded there or shown in the engine's own words."""
 import ast
+import pickle
 import re
 from pathlib import Path
 
@@ -130,5 +131,8 @@ def test_an_error_carries_its_reason_and_data():
     assert isinstance(r, EngineError) and r.reason == "out_of_range"
     assert (r.quantity, r.value, r.low, r.high) == ("box_request", -1, 0, None)
     assert issubclass(InstabilityError, EngineError)
+    for err in (e, r, InstabilityError("overlap", "an overlap", at=3, kept=0)):
+        back = pickle.loads(pickle.dumps(err))     # (a sweep's worker may send one back)
+        assert (type(back), back.args, back.__dict__) == (type(err), err.args, err.__dict__)
     n = Note("servo_hunting", "the servo is hunting", swings=5)
     assert (n.reason, n.data, str(n)) == ("servo_hunting", {"swings": 5}, "the servo is hunting")

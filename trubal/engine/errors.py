@@ -28,6 +28,17 @@ class EngineError(Exception):
         self.worded = True
         return self
 
+    def __reduce__(self):
+        # (a copy or a pickle keeps the reason, the data and the words, whatever __init__ takes)
+        return _rebuilt, (type(self), self.args, dict(self.__dict__))
+
+
+def _rebuilt(cls, args, state):
+    e = cls.__new__(cls)
+    e.args = args
+    e.__dict__.update(state)
+    return e
+
 
 class InstabilityError(EngineError):
     """The run stopped because the state stopped making physical sense (REASONS marked
