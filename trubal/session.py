@@ -1,6 +1,7 @@
 """The interpreter: carries out parsed commands on a Simulation, one problem at a time.
 
-This is the only place where the command language meets the engine.  Each command word maps
+This is where the command language meets the engine (with refusals.py, which words the
+engine's refusals, and probe.py, PRObe's protocol).  Each command word maps
 to one ``do_<name>`` method; the language has already checked the shape of the line, the engine
 checks the physics, and this layer checks what depends on the session's state (a problem must
 exist, Restart must come first) and writes the output.
@@ -12,7 +13,7 @@ import os
 import sys
 from dataclasses import dataclass
 
-from . import report
+from . import probe, report
 from .engine.measure import QUASI_STATIC_INERTIAL
 from .engine.simulation import EngineError, InstabilityError, OutOfRange, Simulation
 from .engine.snapshot import SnapshotError
@@ -20,6 +21,7 @@ from .history import History
 from .language.commands import BY_NAME, SPECS, UnknownCommand, parse_line
 from .language.syntax import Command, InputError, Token, parse_int, shown, shown_path
 from .outfile import OutputError, OutputFile
+from .refusals import engine_message, note_text, range_message, snapshot_message
 
 LOG_FILE = "TRUBAL.OUT"
 
@@ -135,7 +137,8 @@ class Session:
 
     # ----- running lines ------------------------------------------------------------------
     def execute(self, line: str):
-        """Parse and carry out one line.  Raises InputError / SessionError / EngineError."""
+        """Parse and carry out one line.  Raises InputError / SessionError / EngineError (an
+        engine refusal or InstabilityError, worded in TRUBAL's terms: refusals.py)."""
         cmd = parse_line(line)
         if cmd is None:
             return None
@@ -162,7 +165,12 @@ class Session:
         try:
             result = getattr(self, handler)(cmd)
         except OutOfRange as e:
-            raise SessionError(*_range_message(e)) from None
+            raise SessionError(*range_message(e)) from None
+        except EngineError as e:
+            # in TRUBAL's words, keeping its class (a front end tells an instability by it)
+            if not e.worded:
+                e.reword(engine_message(e))
+            raise
         if name not in _UNCOUNTED:
             self.commands_done += 1
         return result
@@ -210,7 +218,7 @@ class Session:
         try:
             sim, _meta = Simulation.from_snapshot(path)
         except SnapshotError as e:
-            raise SessionError(str(e), _SNAPSHOT_ADVICE.get(e.kind, "")) from None
+            raise SessionError(snapshot_message(e), _SNAPSHOT_ADVICE.get(e.kind, "")) from None
         # strains of this run are measured from the cell as restarted
         sim.scene.cell.reference_lengths = sim.scene.cell.lengths.copy()
         self.sim = sim
@@ -389,7 +397,7 @@ class Session:
         self._cycled = sim
         if sim.notes:
             for note in sim.notes:
-                self.warn(note)
+                self.warn(note_text(note))
         if rep.interrupted:
             self.warn(f"interrupted after {rep.steps} of {n} cycles (cycle {sim.scene.cycle}); "
                       "the state is consistent")
@@ -541,55 +549,12 @@ class Session:
         if sim.scene.servo.mode == 1 or sim.scene.cell.strain_rate.any():
             self.warn("note: the probe runs at zero strain rate apart from its own increment; "
                       "GRID rates and servo targets do not act during it")
-        r = sim.probe(kind, interrupt=self.interrupt)
+        r = probe.probe(sim, kind, interrupt=self.interrupt)
         if r["interrupted"]:
-            self.warn(f"probe {kind} interrupted after {r['cycles_done']} of {r['cycles']} "
-                      f"cycles; no modulus. The state is as before the probe (cycle "
-                      f"{sim.scene.cycle})")
+            self.warn(probe.interrupted(r, sim.scene.cycle))
             return r
-        d = r["dstress"]
-        self.say(f"probe {kind}: strain increment {r['dstrain']:.4e} over "
-                 f"{sim.PROBE_CYCLES[1]} cycles (after {sim.PROBE_CYCLES[0]} at rest, followed by "
-                 f"{sim.PROBE_CYCLES[2]})\n"
-                 f"  modulus {r['modulus']:.6e}\n"
-                 + "".join(f"  note: {n}\n" for n in self._probe_notes(r, sim))
-                 + f"  stress change  d11 {d[0, 0]:.4e}  d22 {d[1, 1]:.4e}  d33 {d[2, 2]:.4e}  "
-                 f"d12 {d[0, 1]:.4e}  d23 {d[1, 2]:.4e}  d31 {d[2, 0]:.4e}\n"
-                 f"  the state is restored (cycle {sim.scene.cycle})", printed=True)
+        self.say(probe.report(r, sim.scene.cycle), printed=True)
         return r
-
-    # a probe's baseline is at equilibrium when, over its last PROBE_CYCLES[1] cycles, the
-    # stress measure drifts by at most PROBE_DRIFT of the change the increment makes, and the
-    # unbalanced force at its end is at most PROBE_UNBALANCED of the mean contact force
-    PROBE_DRIFT = 0.1
-    PROBE_UNBALANCED = 0.01
-
-    def _probe_notes(self, r, sim):
-        """What qualifies a probe's modulus (commands/probe.md, 'Equilibrium')."""
-        if not r["contacts"]:
-            return ["no contact carries force: there is no assembly to measure"]
-        notes = []
-        rest = sim.PROBE_CYCLES[1]
-        change = abs(r["stress_change"])
-        drift = abs(r["drift"])
-        why = []
-        if drift > self.PROBE_DRIFT * change:
-            share = f"{drift / change:.2g} times" if change else "more than"
-            why.append(f"at rest before the increment the stress measure drifted by "
-                       f"{drift:.3e} in {rest} cycles, {share} the change of {change:.3e} the "
-                       f"increment made; limit {self.PROBE_DRIFT:g}")
-        if r["unbalanced"] > self.PROBE_UNBALANCED:
-            why.append(f"mean unbalanced force / mean contact force {r['unbalanced']:.2g} "
-                       f"> {self.PROBE_UNBALANCED:g}")
-        if why:
-            notes.append("not at equilibrium (" + "; ".join(why) + "): the modulus is not a "
-                         "material property; cycle at rest (or to the servo's target) until "
-                         "the assembly settles, then probe again")
-        if r["modulus"] < 0:
-            notes.append("the modulus is negative: the stress measure changed against the "
-                         "strain increment" + ("" if why else ", although the assembly was "
-                                               "at rest (it gave way under the increment)"))
-        return notes
 
     def do_wall(self, c):
         sim = self.sim
@@ -788,57 +753,6 @@ _SNAPSHOT_ADVICE = {
     "invalid": "the file was made or edited by other means than SAve; restart from a "
                "snapshot SAve wrote, or run the deck that saved it again",
 }
-
-
-def _range_message(e: OutOfRange):
-    """(message, suggestion) for a value the engine cannot hold, in the commands' words."""
-    q, v, lo, hi, c = e.quantity, e.value, e.low, e.high, e.context
-    if q == "cell_width":
-        name = "xyz"[c["axis"]] + "max"
-        return (f"{name} {v:g} is out of range: a cell width must lie between {lo:g} and "
-                f"{hi:g}, so that the cell's volume stays a finite number",
-                "choose length units in which the cell is nearer 1 (e.g. mm instead of m)")
-    if q == "box_request":
-        return (f"nbox {v:g} is out of range: give 0 (trubal chooses the boxes) or a whole "
-                f"number of boxes of at least 1",
-                "nbox is only a wish (see 'help Start'); e.g. start 240 240 240 0 305 0")
-    if q == "cell_to_radius":
-        width, radius = c["width"], c["radius"]
-        if c.get("grown"):
-            return (f"the cell has grown to a width of {width:g}, {v:.3g} times the smallest "
-                    f"radius {radius:g}; trubal resolves at most {hi:g} radii (a centre is "
-                    f"stored to about 16 digits of the cell width)",
-                    "stop the expansion earlier (GRID rates, or edmax of GAIN under servo)")
-        return (f"radius {radius:g} (size type {c['size_type']}) is too small for the cell: its "
-                f"largest width {width:g} is {v:.3g} radii, and trubal resolves at most "
-                f"{hi:g} (a centre is stored to about 16 digits of the cell width)",
-                f"give a radius of at least {width / hi:.3g}, or a smaller cell (Start)")
-    if q == "radius":
-        return (f"radius {v:g} is out of range for size type {c['size_type']} with density "
-                f"{c['density']:g}: a sphere's mass or moment of inertia would leave the "
-                f"range of the number format; with this density the radius must lie between "
-                f"{lo:.3g} and {hi:.3g}",
-                "choose length and mass units in which the radius and the density are nearer 1")
-    if q == "density":
-        return (f"density {v:g} is out of range for size type {c['size_type']} (radius "
-                f"{c['radius']:g}): a sphere's mass or moment of inertia would leave the range "
-                f"of the number format; with this radius the density must lie between "
-                f"{lo:.3g} and {hi:.3g}",
-                "choose length and mass units in which the radius and the density are nearer 1")
-    if q == "explicit_dashpot":
-        return (f"DAmping DASHPOT {c['variant']} is unstable at this time step: its explicit "
-                f"dashpots load the lightest pair with {v:.3g} (beta k dt (1/m + 1/m), x 3.5 "
-                f"for a shear dashpot), above the {hi:g} that dense packings carry without "
-                f"pumping energy with these dashpots (help DAmping)",
-                f"give FRAction {c['largest_fraction']:.3g} or less (now {c['fraction']:g}), "
-                + ("or DASHPOT implicit, which has no such limit" if c["variant"] == "normal"
-                   else "or DASHPOT normal (the default) or implicit"))
-    if q == "spheres":
-        gib = 2.0 ** 30
-        return (f"{v} spheres would need about {v * c['per_sphere'] / gib:.3g} GiB, more "
-                f"than this machine's {c['bytes'] / gib:.3g} GiB of memory: at most {hi} "
-                f"spheres fit ({c['existing']} exist)", "generate fewer spheres")
-    return str(e), ""                                 # pragma: no cover (a new quantity)
 
 
 def command_names():
