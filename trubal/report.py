@@ -69,11 +69,11 @@ def info(sim, m) -> str:
         lines.append(
             f"  lubrication viscosity {lub.viscosity:g}  method {name}  grid {lub.grid}  "
             f"hmin {lub.hmin:g}  hmax {lub.hmax:g}   pairs in the film (last step) "
-            f"{getattr(sim, 'lubricated_pairs', 0)}")
+            f"{sim.lubricated_pairs}")
         lines.append(
             f"  lubrication iteration-cap hits {lub.cap_hits}   look-ups outside the table "
             f"{lub.out_of_table}   implicit squeeze updates {lub.implicit_pairs}")
-        lm = sim.lubrication_measure() if hasattr(sim, "lubrication_measure") else None
+        lm = sim.lubrication_measure()
         if lm:
             lines.append(
                 f"  fluid forces (last step): mean {lm['mean_fluid']:.4e}  largest "
@@ -119,7 +119,7 @@ def _extra_info(sim):
         out.append(f"  wall normal stress bottom {w.stress[0]:.6e} top {w.stress[1]:.6e}"
                    + (f" (target {w.normal_stress:g}, gain {w.gain:g}, vmax {w.max_velocity:g})"
                       if w.servo else " (no servo: give WALL Nstress)"))
-    win = getattr(sim, "window", None)
+    win = sim.window
     if win is not None:
         out.append("  window (PRint Balls and Contacts) x {:g}..{:g} y {:g}..{:g} z {:g}..{:g}"
                    .format(*win))

@@ -422,7 +422,7 @@ class Session:
 
     def do_print(self, c):
         m = self.sim.measure()
-        self.window = getattr(self.sim, "window", None)
+        self.window = self.sim.window
         for item, flags in c.items:
             fn = report.ITEMS[item]
             if item == "Contacts":

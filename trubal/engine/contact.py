@@ -15,7 +15,7 @@ count_next).
 import numba as nb
 import numpy as np
 
-from .laws import pair_law, clear_pair, touching_before
+from .laws import ContactLaws, clear_pair, pair_law, touching_before
 from .laws.dashpots import IMPLICIT, implicit_share
 from .laws.kinematics import centre_velocity, contact_point_velocity
 from .periodic import branch_vector
@@ -359,12 +359,12 @@ def contact_pass_blocks(bounds, start, incoming_start, incoming, cross_slot, cro
     tables, hertz_arrays, roll = laws
     for b in nb.prange(blocks):
         cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surface_type,
-                       first, second, history, (tables, hertz_arrays, roll), beta, dashpot_mode, mass, count_prev,
-                       lengths, shear_step, strain_rate, dt)
+                       first, second, history, ContactLaws(tables, hertz_arrays, roll), beta,
+                       dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
     for b in nb.prange(blocks):
         block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross,
                    pos, vel, angvel, radius, surface_type, first, second, history,
-                   (tables, hertz_arrays, roll),
+                   ContactLaws(tables, hertz_arrays, roll),
                    beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
                    strain_rate, dt, force, moment, chunk_sums, block_stats)
     _reduce_stress(chunk_sums, stress_sum)

@@ -7,8 +7,15 @@ unstable.  Done with numpy these are a dozen calls of a microsecond or more each
 one call into compiled code.  Both read the arrays as they are now, so nothing can go stale
 when a command (or a test) changes an array in place.  See docs/performance.md.
 """
+from collections import namedtuple
+
 import numba as nb
 import numpy as np
+
+# scene_summary's answer, named (Simulation._summary)
+SceneSummary = namedtuple("SceneSummary", (
+    "spheres", "mass_ok", "critical_time_step", "smallest_radius", "largest_radius",
+    "any_held", "hertz_on", "gravity_on", "types_ok", "fastest_rate"))
 
 
 @nb.njit(cache=True, inline="always")

@@ -14,9 +14,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from . import effects, laws, neighbors
+from . import effects, laws, neighbors, ordering
 from . import walls as wall_logic
-from .cycle_prep import save_state, scene_summary
+from .cycle_prep import SceneSummary, scene_summary
+from .recovery import Checkpoint, Recovery
+from .records import (BlockBuffers, CellArrays, FluidSettings, PairArrays, SphereArrays,
+                      WallState)
 from .laws.dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
 from .laws.dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
 from .laws.dashpots import explicit_dashpot_load
@@ -32,7 +35,8 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN
                       RUN_THREADS, STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
-                      STATUS_REBUILD, STATUS_UNCARRIED, STAT_LOOP, LOOP_BLOCKS, run_steps)
+                      STATUS_REBUILD, STATUS_UNCARRIED, STAT_LOOP, STAT_WORST_OVERLAP,
+                      LOOP_BLOCKS, run_steps)
 
 DEFAULT_SEED = 10001
 # From this many spheres on, the contact pass runs over blocks of spheres, one per thread
@@ -223,18 +227,6 @@ class _Plan:
         self.at = None
 
 
-class _Recovery:
-    """A checkpoint of the state and the chunks run since: an unstable chunk goes back to the
-    checkpoint and runs those chunks again, so a checkpoint need not be copied before every
-    chunk (or every `c 1`), only every REPLAY_STEPS steps."""
-    __slots__ = ("checkpoint", "scene", "cycle", "at", "log")
-
-    def __init__(self, checkpoint, scene):
-        self.checkpoint, self.scene = checkpoint, scene
-        self.cycle = self.at = scene.cycle
-        self.log = []
-
-
 @dataclass(slots=True)
 class _Kept:
     """Simulation.copy_state's copy."""
@@ -307,15 +299,28 @@ class Simulation:
                               value=max_spheres, low=1)
         if int(box_request) != box_request or box_request < 0:
             raise OutOfRange("box_request", box_request, 0)
-        self.scene = Scene(cell=Cell(np.array(lengths)), max_spheres=int(max_spheres),
-                           box_request=int(box_request))
-        self.rng = np.random.Generator(np.random.PCG64(seed))
-        self.planar = False
+        self._attach(Scene(cell=Cell(np.array(lengths)), max_spheres=int(max_spheres),
+                           box_request=int(box_request)),
+                     np.random.Generator(np.random.PCG64(seed)))
+
+    def _attach(self, scene, rng, planar=False, window=None):
+        """Every attribute a Simulation has, for a new scene (__init__) or a loaded one
+        (from_snapshot): the scene and its random stream, the settings that live beside it,
+        and what the runs keep between Cycles (made again when missing)."""
+        self.scene = scene
+        self.rng = rng
+        self.planar = planar
+        self.window = window     # Window x1 x2 y1 y2 z1 z2 (PRint only)
         self.box_note = ""
         self.notes = []          # warnings of the last cycle, for the caller to show
-        self._layout = None
-        self.window = None       # Window x1 x2 y1 y2 z1 z2 (PRint only)
+        self.lubricated_pairs = 0   # pairs with a fluid force in the last step
+        self._layout = None      # the neighbour search's boxes
         self._plan = self._recovery = None     # what the next Cycle may continue (cycle)
+        self._threaded = None    # the threads' blocks and buffers (_threaded_buffers)
+        self._cp_floats = None   # the checkpoint's buffer (_checkpoint)
+        self._targets_packed = None     # the servo's targets, packed (_check_cycle)
+        self._lub_work = None    # the fluid's work array and its (method, grid)
+        self._lub_key = None
 
     # ----- materials and settings -------------------------------------------------------
     def set_radius(self, radius, size_type):
@@ -503,8 +508,8 @@ class Simulation:
             params[P_WARM] = 2.0    # warm start from each pair's field, rescaled
         n_pairs = self.scene.contacts.first.shape[0]
         key = (lub.method, lub.grid)
-        work = getattr(self, "_lub_work", None)
-        if (work is None or getattr(self, "_lub_key", None) != key
+        work = self._lub_work
+        if (work is None or self._lub_key != key
                 or (lub.method != M_DATABASE and int(work[LW_PAIRS]) != n_pairs)):
             table = None
             if lub.method == M_DATABASE:
@@ -520,7 +525,7 @@ class Simulation:
         contact normal force, their ratios, and the fluid's share of the deviator stress.
         None when lubrication is off or no step has run with it."""
         from .lubrication_pass import LW_FMAX, LW_FSUM, LW_NFORCE, LW_STRESS
-        work = getattr(self, "_lub_work", None)
+        work = self._lub_work
         if work is None or not self.scene.lubrication.on or work.shape[0] < LW_STRESS + 9:
             return None
         c = self.scene.contacts
@@ -541,9 +546,9 @@ class Simulation:
 
     def _lubrication_inherit(self, source):
         """After a list rebuild: carry the stored pressure fields over to the new pair list."""
-        work = getattr(self, "_lub_work", None)
+        work = self._lub_work
         lub = self.scene.lubrication
-        if work is None or not lub.on or getattr(self, "_lub_key", None) != (lub.method,
+        if work is None or not lub.on or self._lub_key != (lub.method,
                                                                               lub.grid):
             return
         from ..lubrication.constants import M_DATABASE, M_DIRECT
@@ -868,10 +873,10 @@ class Simulation:
         """A copy of everything a run changes, for restore_state to put back exactly: the scene,
         and what lives beside it (the random numbers, the box layout and its note, the notes,
         the direct method's pressure fields, which warm-start the next solves)."""
-        work = getattr(self, "_lub_work", None)
+        work = self._lub_work
         return _Kept(copy.deepcopy(self.scene), self.rng.bit_generator.state, self._layout,
                      self.box_note, list(self.notes), None if work is None else work.copy(),
-                     getattr(self, "_lub_key", None), getattr(self, "lubricated_pairs", 0))
+                     self._lub_key, self.lubricated_pairs)
 
     def restore_state(self, kept):
         """Put back what copy_state copied (once: the copy becomes the state).  The next Cycle
@@ -890,7 +895,7 @@ class Simulation:
         """2 sqrt(m_min / (kn + ks)_max): one sphere on one set of normal and shear springs,
         smallest mass, stiffest pair of surface types present (TRUBAL's rule, with the two
         springs acting together; see docs/physics.md)."""
-        return self._summary()[2]
+        return self._summary().critical_time_step
 
     def time_step(self):
         return self.scene.time_step_fraction * self.critical_time_step()
@@ -929,40 +934,14 @@ class Simulation:
         the force on its new second sphere), and the spheres keep their numbers in ``ident``.
         Deterministic: the order follows from the positions alone."""
         sc = self.scene
-        s, c, cell = sc.spheres, sc.contacts, sc.cell
         sc.sorted_at = sc.cycle
-        n = s.count
-        if n < 2:
+        if sc.spheres.count < 2:
             return
-        s.numbers()
-        bins = np.maximum((cell.lengths / (2.0 * float(s.radius.max()))).astype(np.int64), 1)
-        ijk = np.minimum((s.position / cell.lengths * bins).astype(np.int64), bins - 1)
-        np.maximum(ijk, 0, out=ijk)
-        key = (ijk[:, 2] * bins[1] + ijk[:, 1]) * bins[0] + ijk[:, 0]
-        order = np.argsort(key, kind="stable")
-        if np.array_equal(order, np.arange(n)):
+        sc.spheres.numbers()      # (a scene whose arrays were set without numbers gets them)
+        order = ordering.space_order(sc)
+        if order is None:
             return
-        for name, a in vars(s).items():
-            if isinstance(a, np.ndarray) and a.shape[:1] == (n,):
-                a[...] = a[order]
-        w = sc.walls
-        if w.member.shape[0] == n:
-            w.member[...] = w.member[order]
-        where = np.empty(n, np.int64)
-        where[order] = np.arange(n)
-        if c.drift.shape[0] == n:
-            c.drift[...] = c.drift[order]
-        if c.first.shape[0]:
-            a, b = where[c.first], where[c.second]
-            swap = a > b
-            i, j = np.where(swap, b, a), np.where(swap, a, b)
-            history = c.history.copy()
-            history[swap] *= laws.SWAP_SIGNS
-            pairs = np.lexsort((j, i))
-            c.first, c.second = i[pairs], j[pairs]
-            c.history = history[pairs]
-            c.start = np.zeros(n + 1, np.int64)
-            np.cumsum(np.bincount(c.first, minlength=n), out=c.start[1:])
+        ordering.reorder(sc, order)
         self._threaded = None
         # the direct method's stored fields belong to the old pairs: the next solves start cold
         self._lub_work = None
@@ -1017,15 +996,7 @@ class Simulation:
         if w.on:
             self._wall_members()
             start, first, second = wall_logic.drop_pairs(start, first, second, w.member)
-        source = neighbors.pair_map(c.start, c.second, start, second)
-        history = neighbors.inherit_history(source, c.history)
-        self._lubrication_inherit(source)
-        c.start, c.first, c.second = start, first, second
-        c.history = history
-        c.drift = np.zeros((s.count, 3))
-        c.strain_since_build = 0.0
-        c.skin = skin
-        c.valid = True
+        self._lubrication_inherit(c.relist(start, first, second, s.count, skin))
         self._threaded = None
 
     def _threaded_buffers(self, blocks=1):
@@ -1035,79 +1006,48 @@ class Simulation:
         s, c = self.scene.spheres, self.scene.contacts
         if s.count < THREADED_FROM:
             return None
-        buf = getattr(self, "_threaded", None)
-        if buf is None or buf[1] is not c.start or buf[0].shape[0] != blocks + 1:
+        buf = self._threaded
+        if buf is None or buf.start is not c.start or buf.bounds.shape[0] != blocks + 1:
             from .contact import CHUNK, N_CROSS, N_STRESS, block_bounds, cross_slots
             bounds = block_bounds(c.start, c.first, c.second, blocks)
             incoming_start, incoming = neighbors.reverse_index(s.count, c.second)
             slot, pairs = cross_slots(bounds, c.start, c.first, c.second)
-            buf = (bounds, c.start, incoming_start, incoming, slot, pairs,
-                   np.zeros((pairs.shape[0], N_CROSS)),
-                   np.zeros(((s.count + CHUNK - 1) // CHUNK, N_STRESS)), np.zeros((blocks, 3)),
-                   np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)))
+            buf = BlockBuffers(bounds, c.start, incoming_start, incoming, slot, pairs,
+                               np.zeros((pairs.shape[0], N_CROSS)),
+                               np.zeros(((s.count + CHUNK - 1) // CHUNK, N_STRESS)),
+                               np.zeros((blocks, 3)),
+                               np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)))
             self._threaded = buf
         return buf
 
     # ----- cycling ------------------------------------------------------------------------
     def _checkpoint(self):
-        """A copy of everything a step changes, to go back to when a run goes unstable.  The
-        arrays are copied by one compiled call into two flat buffers that the Simulation keeps
-        from chunk to chunk (and Cycle to Cycle); the checkpoint holds the arrays it copied
-        too, for their shapes (a list rebuild replaces the contact arrays, never resizes
-        them) and the list, which a step never changes."""
-        sc = self.scene
-        s, c, cell = sc.spheres, sc.contacts, sc.cell
-        arrays = (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
-                  c.history, c.drift, cell.lengths, cell.strain_rate, sc.stress)
-        buf = getattr(self, "_cp_floats", None)
-        if buf is None or save_state(buf, *arrays) > buf.shape[0]:
-            need = sum(a.size for a in arrays)
-            # room for a longer pair list after a rebuild
-            self._cp_floats = buf = np.empty(need + need // 4)
-            save_state(buf, *arrays)
-        # what the effects step along with the spheres: the walls' servo state, and the
-        # lubrication work array (the direct method's pressure fields, which warm-start the
-        # next solves; a list rebuild replaces the array, so the copy is of the array itself)
-        w = sc.walls
-        walls = (w.position.copy(), w.velocity.copy(), w.stress.copy()) if w.on else None
-        work = getattr(self, "_lub_work", None)
-        lub = (work.copy(), self._lub_key) if sc.lubrication.on and work is not None else None
-        return (buf, arrays, (c.start, c.first, c.second, c.skin), c.strain_since_build,
-                cell.shear_step, sc.time, sc.cycle, walls, lub)
+        """A recovery.Checkpoint of the scene, with the fluid's work array (the direct
+        method's pressure fields warm-start the next solves; a list rebuild replaces the
+        array, so the copy is of the array itself)."""
+        work = self._lub_work
+        lub = (work.copy(), self._lub_key) if self.scene.lubrication.on and work is not None \
+            else None
+        cp = Checkpoint.take(self.scene, self._cp_floats, lub)
+        self._cp_floats = cp.buffer
+        return cp
 
     def _restore(self, cp):
-        sc = self.scene
-        s, c = sc.spheres, sc.contacts
-        buf, arrays, lists, c.strain_since_build, sc.cell.shear_step, sc.time, \
-            sc.cycle, walls, lub = cp
-        if walls is not None:
-            w = sc.walls
-            w.position[:], w.velocity[:], w.stress[:] = walls
+        lub = cp.restore(self.scene)
         if lub is not None:
             self._lub_work, self._lub_key = lub[0].copy(), lub[1]
-        saved, at = [], 0
-        for a in arrays:
-            saved.append(buf[at:at + a.size].reshape(a.shape).copy())
-            at += a.size
-        (s.position, s.velocity, s.angular_velocity, s.rotation, s.force, s.moment,
-         c.history, c.drift, lengths, rates, stress) = saved
-        c.start, c.first, c.second, c.skin = lists
-        c.valid = True
-        sc.cell.lengths[:] = lengths
-        sc.cell.strain_rate[:] = rates
-        sc.stress[:] = stress
 
     def _summary(self, targets=None):
-        """cycle_prep.scene_summary of the scene now: (spheres, mass_ok, critical time step,
-        smallest radius, largest radius, any velocity held, Hertz on, gravity on, types_ok,
-        fastest strain rate, with the servo's edmax when there are ``targets``)."""
+        """cycle_prep.scene_summary of the scene now, as a SceneSummary (the fastest strain
+        rate with the servo's edmax when there are ``targets``)."""
         sc = self.scene
         s, mat, servo = sc.spheres, sc.materials, sc.servo
         summary = scene_summary(s.mass, s.radius, s.surface_type, s.fixity,
                                 laws.time_step_stiffness(mat.tables), mat.hertz_shear_modulus,
                                 sc.gravity, sc.cell.strain_rate, servo.max_strain_rate,
                                 bool(targets))
-        if not summary[8]:
+        summary = SceneSummary._make(summary)
+        if not summary.types_ok:
             raise EngineError("damaged_types", f"a surface type lies outside 1 to {N_TYPES}: "
                               f"the scene is damaged", high=N_TYPES)
         return summary
@@ -1119,7 +1059,7 @@ class Simulation:
     def _check_cycle(self, targets):
         """check_cycle's work: (time step, scene_summary)."""
         summary = self._summary(targets)
-        count, mass_ok, critical = summary[:3]
+        count, mass_ok, critical = summary.spheres, summary.mass_ok, summary.critical_time_step
         if count == 0:
             raise EngineError("no_spheres", "there are no spheres", purpose="cycle")
         if not mass_ok:
@@ -1140,7 +1080,7 @@ class Simulation:
                               "types present")
         sc = self.scene
         key = (tuple(targets.items()), sc.servo.mode)
-        packed = getattr(self, "_targets_packed", None)
+        packed = self._targets_packed
         # (a target of 0 is packed afresh: 0.0 == -0.0 would keep the other's sign)
         if packed is None or packed[0] != key or 0.0 in targets.values():
             why = check_targets(targets, sc.servo.mode)
@@ -1157,7 +1097,7 @@ class Simulation:
                               f"time-step fraction", time_step=dt,
                               fraction=sc.time_step_fraction, critical=critical)
         # a strain rate that changes the cell by more than 5% in one step is no loading
-        worst = summary[9] * dt
+        worst = summary.fastest_rate * dt
         if not math.isfinite(worst) or worst > 0.05:
             raise EngineError("strain_too_fast", f"the strain rates would change the cell by "
                               f"{worst:.3g} of its size in one step (time step {dt:.4g}); keep "
@@ -1188,7 +1128,8 @@ class Simulation:
     def _plan_run(self, targets):
         """Check the scene and gather what the step loop takes besides the state (_Plan)."""
         dt, summary, (values, active) = self._check_cycle(targets)
-        _n, _ok, _critical, _rmin, rmax, held, hertz_on, gravity_on, _types, _rate = summary
+        rmax, held = summary.largest_radius, summary.any_held
+        hertz_on, gravity_on = summary.hertz_on, summary.gravity_on
         sc = self.scene
         s, c = sc.spheres, sc.contacts
         if not c.valid or c.drift.shape[0] != s.count:
@@ -1211,8 +1152,9 @@ class Simulation:
         if lub.viscosity > 0.0:
             lub_params, lub_work = self._lubrication_arrays()
             # (the thread count is read here: numba cannot cache a kernel that asks for it)
-            plan.lubrication = (float(lub.viscosity), int(lub.method), int(lub.grid),
-                                lub_params, _thread_count(), lub_work)
+            plan.lubrication = FluidSettings(float(lub.viscosity), int(lub.method),
+                                             int(lub.grid), lub_params, _thread_count(),
+                                             lub_work)
         else:
             plan.lubrication = None
         mat = sc.materials
@@ -1242,7 +1184,8 @@ class Simulation:
                 fixed = wall_logic.held_components(s.fixity, w.member)
                 w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
                 plan.fixity, plan.has_fixity = fixed, bool(np.any(fixed))
-                plan.walls = (w.member, w.position, w.velocity, w.x_velocity, w.stress, w_params)
+                plan.walls = WallState(w.member, w.position, w.velocity, w.x_velocity, w.stress,
+                                       w_params)
             # (the same divisions motion made: the same bits)
             plan.step_per_mass = np.stack((plan.dt / s.mass, plan.dt / s.inertia), axis=1)
         # a block per thread: any number of blocks gives the same bits (and asking numba for
@@ -1250,7 +1193,7 @@ class Simulation:
         plan.threaded = None if s.count < THREADED_FROM else \
             self._threaded_buffers(_thread_count())
         if plan.lubrication is not None:   # the work array follows the list
-            plan.lubrication = plan.lubrication[:5] + (self._lubrication_arrays()[1],)
+            plan.lubrication = plan.lubrication._replace(work=self._lubrication_arrays()[1])
         # run_steps' arguments after the step count: the arrays are the scene's own, which
         # only a rebuild, a sort or a restore replaces (each refreshes the plan)
         cell, servo = sc.cell, sc.servo
@@ -1260,11 +1203,13 @@ class Simulation:
             plan.dashpot, plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT,
             plan.effects)
         plan.args = (
-            plan.numbers, s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
-            s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity, s.force,
-            s.moment, c.first, c.second, c.history, c.drift, plan.laws, cell.lengths,
-            cell.strain_rate, sc.stress, plan.gravity, plan.lubrication, plan.walls,
-            plan.threaded)
+            plan.numbers,
+            SphereArrays(s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
+                         s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity,
+                         s.force, s.moment),
+            PairArrays(c.first, c.second, c.history, c.drift),
+            CellArrays(cell.lengths, cell.strain_rate, sc.stress),
+            plan.laws, plan.gravity, plan.lubrication, plan.walls, plan.threaded)
         plan.entry = _step_entry(plan.args, False)
         plan.synced = False
 
@@ -1405,7 +1350,7 @@ class Simulation:
                         rec = self._recovery = None   # a restore never reaches back across a sort
                     goal = min(goal, done + SORT_EVERY - sc.cycle % SORT_EVERY)
                 if rec is None or sc.cycle - rec.cycle >= REPLAY_STEPS:
-                    rec = self._recovery = _Recovery(self._checkpoint(), sc)
+                    rec = self._recovery = Recovery(self._checkpoint(), sc)
                 steps, status = self._run_chunk(plan, goal - done)
                 done += steps
                 if status != STATUS_DONE:
@@ -1422,7 +1367,7 @@ class Simulation:
                             f"damping, or the servo's gain" + kept,
                             at=at, kept=sc.cycle, fraction=fraction)
                     if status == STATUS_OVERLAP:
-                        overlap = float(stats[2])
+                        overlap = float(stats[STAT_WORST_OVERLAP])
                         raise InstabilityError(
                             "overlap", f"an overlap reached {overlap:.2f} of the smaller radius "
                             f"at cycle {at} (limit {OVERLAP_LIMIT}): contacts this deep mean "
@@ -1539,9 +1484,9 @@ class Simulation:
         arrays = {}
         # the direct method's per-pair pressure fields start the next solves: without them a
         # restart would continue only to within the solver tolerance, not bit for bit
-        work = getattr(self, "_lub_work", None)
+        work = self._lub_work
         lub = self.scene.lubrication
-        if work is not None and lub.on and getattr(self, "_lub_key", None) == (lub.method,
+        if work is not None and lub.on and self._lub_key == (lub.method,
                                                                                 lub.grid):
             from ..lubrication.constants import M_DIRECT
             if lub.method == M_DIRECT:
@@ -1554,15 +1499,13 @@ class Simulation:
         """Returns (simulation, extra metadata) or raises snapshot.SnapshotError."""
         from . import snapshot
         scene, extra = snapshot.load(path)
-        sim = cls.__new__(cls)
-        sim.scene = scene
-        sim.rng = np.random.Generator(np.random.PCG64())
+        rng = np.random.Generator(np.random.PCG64())
         meta = extra["meta"]
         if not isinstance(meta, dict):
             raise snapshot.SnapshotError(f"{path} holds an impossible state: its extra metadata "
                                          f"is not an object", "invalid")
         try:
-            sim.rng.bit_generator.state = meta["rng"]
+            rng.bit_generator.state = meta["rng"]
         except (KeyError, TypeError, ValueError):
             raise snapshot.SnapshotError(f"{path}: its random-number state is damaged") from None
         planar = meta.get("planar", False)
@@ -1573,12 +1516,8 @@ class Simulation:
             raise snapshot.SnapshotError(f"{path} holds an impossible state: its planar flag "
                                          f"or window is malformed", "invalid", "planar_window",
                                          path=path)
-        sim.planar = planar
-        sim.window = None if win is None else tuple(float(v) for v in win)
-        sim.box_note = ""
-        sim.notes = []
-        sim._layout = None
-        sim._plan = sim._recovery = None
+        sim = cls.__new__(cls)
+        sim._attach(scene, rng, planar, None if win is None else tuple(float(v) for v in win))
         key = meta.get("lubrication_work_key")
         work = extra.get("arrays", {}).get("lubrication_work")
         if key is not None and work is not None and work.dtype == np.float64 and work.ndim == 1:

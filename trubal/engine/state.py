@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import laws
+from . import laws, neighbors
 from .laws.dashpots import DEFAULT as DEFAULT_DASHPOT
 
 N_TYPES = 5          # size types and surface types run 1..5
@@ -250,6 +250,19 @@ class Contacts:
         rebuild before the next step (after GENerate, VIScosity, ...); the forces of the last
         step are still there to be measured and printed."""
         return self.history.shape[0] == self.first.shape[0]
+
+    def relist(self, start, first, second, spheres, skin):
+        """Take a newly built list (CSR ``start``, ``first``, ``second``) for ``spheres``
+        spheres: every pair in both lists keeps its history, a new one starts with none, the
+        drift starts again.  Returns the new pairs' indices in the old list (-1: new)."""
+        source = neighbors.pair_map(self.start, self.second, start, second)
+        self.history = neighbors.inherit_history(source, self.history)
+        self.start, self.first, self.second = start, first, second
+        self.drift = np.zeros((spheres, 3))
+        self.strain_since_build = 0.0
+        self.skin = skin
+        self.valid = True
+        return source
 
 
 def _history_property(name):

@@ -19,7 +19,7 @@ import numpy as np
 from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
                       contact_pass_blocks, cross_contacts)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
-from .laws import NORMAL
+from .laws import NORMAL, ContactLaws
 from .laws.dashpots import IMPLICIT
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
@@ -143,23 +143,20 @@ def _strain_of_step(strain_rate, dt):
 
 
 @nb.njit(cache=True)
-def run_steps(max_steps, numbers,
-              pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type,
-              fixity, force, moment,
-              first, second, history, drift, laws, lengths, strain_rate, stress, gravity,
-              lubrication, walls=None, threaded=None):
+def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubrication,
+              walls=None, threaded=None):
     """``numbers``: the run's numbers (RUN_* above: settings, the cell's scalars, the stats
-    this loop fills, the servo's targets); ``history``: the pairs' history
-    (laws.HISTORY_COLUMNS); ``laws``: the contact laws' tables and switches
-    (laws.kernel_laws); ``gravity``: None or the acceleration (3,); ``lubrication``:
-    None or the tuple (viscosity, method, grid, params, lanes, work) of lubrication_pass.py
-    (lanes: the number of threads that share the contact pass and the fluid's phase 1);
-    ``walls``: None, else (member, position, velocity, x
-    velocity, stress, params) of walls.wall_update; ``threaded``: None for the serial passes,
-    else the blocks and buffers (bounds, start, incoming_start, incoming, cross_slot,
-    cross_pairs, cross, chunk_sums, block_stats) of contact.contact_pass_blocks and motion's
-    scratch (motion.advance_blocks), motion then over the same blocks (the same bits as the
-    serial passes for any number of blocks)."""
+    this loop fills, the servo's targets); ``spheres``, ``pairs``, ``cell``: the records of
+    records.py (the pairs' history: laws.HISTORY_COLUMNS); ``laws``: the contact laws' tables
+    and switches (laws.kernel_laws); ``gravity``: None or the acceleration (3,);
+    ``lubrication``: None or a records.FluidSettings; ``walls``: None or a records.WallState;
+    ``threaded``: None for the serial passes, else a records.BlockBuffers: the contact pass
+    and motion then run over its blocks (the same bits as the serial passes for any number of
+    blocks)."""
+    (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
+     force, moment) = spheres
+    first, second, history, drift = pairs
+    lengths, strain_rate, stress = cell
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
     cell_scalars, stats, servo_values, servo_active, stress_sum = _run_views(numbers)
@@ -189,12 +186,10 @@ def run_steps(max_steps, numbers,
     # scenes it never runs)
     if threaded is not None and lubrication is None and walls is None \
             and not on & ~BLOCKS_CARRY:
-        blocks = threaded[0].shape[0] - 1
+        blocks = threaded.bounds.shape[0] - 1
         if blocks > 1 and blocks == numbers[RUN_THREADS]:
-            return _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass,
-                               inertia, step_per_mass, surface_type, fixity, force, moment,
-                               first, second, history, drift, laws, lengths, strain_rate,
-                               stress, gravity, threaded, count_prev, count_next, any_servo)
+            return _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity,
+                               threaded, count_prev, count_next, any_servo)
     if lubrication is not None:
         # per-pair results of phase 1 (the list does not change within this call); a dry
         # scene's kernel has none of this (numba drops a branch on an argument that is None)
@@ -206,7 +201,7 @@ def run_steps(max_steps, numbers,
         contact_result = np.zeros(3)
     stats[STAT_LOOP] = LOOP_PHASES
     # one block (one thread) runs the serial pass itself, with the same bits
-    serial = threaded is None or threaded[0].shape[0] == 2
+    serial = threaded is None or threaded.bounds.shape[0] == 2
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
@@ -233,14 +228,13 @@ def run_steps(max_steps, numbers,
                 dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
         else:
-            (t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross, t_chunks,
-             t_blocks, _) = threaded
+            t = threaded
             n_c, n_s, worst = contact_pass_blocks(
-                t_bounds, t_start, t_in_start, t_in, t_slot, t_pairs, t_cross,
-                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
-                dashpot_mode, mass, count_prev, count_next,
+                t.bounds, t.start, t.incoming_start, t.incoming, t.cross_slot, t.cross_pairs,
+                t.cross, pos, vel, angvel, radius, surface_type, first, second, history, laws,
+                beta, dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
-                t_chunks, t_blocks)
+                t.chunk_sums, t.block_stats)
         if counting:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
@@ -277,9 +271,9 @@ def run_steps(max_steps, numbers,
                 pos, vel, angvel, rotation, mass, inertia, step_per_mass, force, moment, fixity,
                 has_fixity, alpha, dt, lengths, shear_step, strain_rate, drift, planar)
         else:
-            # (over the contact pass's blocks, threaded[9] its scratch)
+            # (over the contact pass's blocks)
             max_drift2, stats[STAT_KINETIC] = advance_blocks(
-                threaded[0], threaded[9], pos, vel, angvel, rotation, mass, inertia,
+                threaded.bounds, threaded.moved, pos, vel, angvel, rotation, mass, inertia,
                 step_per_mass, force, moment, fixity, has_fixity, alpha, dt, lengths,
                 shear_step, strain_rate, drift, planar)
         # a velocity gone non-finite shows in the kinetic energy even where no listed pair
@@ -303,10 +297,8 @@ SYNC_STATUS, SYNC_STEPS = N_BARRIER, N_BARRIER + 1
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, inertia,
-                step_per_mass, surface_type, fixity, force, moment, first, second, history,
-                drift, laws, lengths, strain_rate, stress, gravity, threaded, count_a, count_b,
-                any_servo):
+def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threaded, count_a,
+                count_b, any_servo):
     """run_steps with a block per thread (no fluid, no walls): one parallel loop for the whole
     run instead of three a step, each thread its block's phases of the contact pass and its
     motion, the first thread the rest (the stress, the servo, the cell).  The threads meet at
@@ -315,8 +307,14 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
         | motion | every thread: the drift and the rebuild test, alike.
     Every number is computed by the same operations in the same order as in run_steps, so
     the results are those of the serial passes (tests/test_threads.py)."""
+    # (numba's parallel loops cannot take a tuple within a tuple: the records are unpacked
+    # outside the loop, laws packed again inside)
     (bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross, chunk_sums,
      block_stats, moved) = threaded
+    (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
+     force, moment) = spheres
+    first, second, history, drift = pairs
+    lengths, strain_rate, stress = cell
     blocks = bounds.shape[0] - 1
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
@@ -330,12 +328,10 @@ def _run_blocks(max_steps, numbers, pos, vel, angvel, rotation, radius, mass, in
     sync = np.empty(N_BARRIER + 2, np.int64)
     for k in range(N_BARRIER + 2):
         sync[k] = 0
-    # (numba's parallel loops cannot take a tuple within a tuple: laws is unpacked outside
-    # the loop and packed again inside)
     tables, hertz_arrays, roll = laws
     for b in nb.prange(blocks):
         lead = b == 0
-        block_laws = (tables, hertz_arrays, roll)
+        block_laws = ContactLaws(tables, hertz_arrays, roll)
         lo = bounds[b]
         hi = bounds[b + 1]
         count_prev = count_a

@@ -14,6 +14,8 @@ list rebuilds, the space sort, checkpoints, snapshots and the time step with no 
 A law the scene does not use (``Law.active``) is passed to the passes as None, so that numba
 compiles them without its code.
 """
+from collections import namedtuple
+
 import numba as nb
 import numpy as np
 from numba.core import types
@@ -101,11 +103,16 @@ def summaries(tables):
     return out
 
 
+# what the passes take (``laws`` of pair_law): the stacked tables, then a switch per law a
+# scene may not use, None when it is off: Hertz-Mindlin's arrays (size type per sphere, shear
+# modulus and Poisson's ratio per size type), rolling's table index
+ContactLaws = namedtuple("ContactLaws", ("tables", "hertz", "rolling"))
+
+
 def kernel_laws(tables, hertz_arrays):
-    """What the passes take (``laws`` of pair_law): (stacked tables, Hertz's arrays or None,
-    rolling or None)."""
+    """The ContactLaws of a scene's tables (and Hertz's arrays, None when off)."""
     roll = T_ROLLING_FRICTION if rolling.LAW.active(tables) else None
-    return (stacked_tables(tables), hertz_arrays, roll)
+    return ContactLaws(stacked_tables(tables), hertz_arrays, roll)
 
 
 # ----- switches: a law the scene does not use is None in ``laws``; its switch's overload
