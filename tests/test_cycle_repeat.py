@@ -141,11 +141,11 @@ def test_instability_restores_the_lubrication_fields_too():
     sim = _collision()
     sim.set_lubrication(1e-9, "direct", grid=8)
     sim.cycle(2)
-    work = sim._lub_work.copy()
+    work = sim.fluid.work.copy()
     assert np.any(work[work.size // 2:] != 0.0), "stored fields to restore"
     with pytest.raises(InstabilityError):
         sim.cycle(200, chunk=200)
-    np.testing.assert_array_equal(sim._lub_work, work)
+    np.testing.assert_array_equal(sim.fluid.work, work)
 
 
 def test_unstable_c1_after_many_goes_back_to_that_command_start(monkeypatch):
@@ -191,7 +191,7 @@ def test_unstable_step_of_a_run_in_one_step_chunks_replays_to_its_start(monkeypa
     assert kept % 4 != 2, "the case should fail some steps after a checkpoint"
     twin.cycle(kept - 2)
     _same(_state(sim), _state(twin))
-    np.testing.assert_array_equal(sim._lub_work, twin._lub_work)
+    np.testing.assert_array_equal(sim.fluid.work, twin.fluid.work)
     # and the run goes on from there as the twin does
     for run in (sim, twin):
         with pytest.raises(InstabilityError):

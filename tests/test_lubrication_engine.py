@@ -228,7 +228,7 @@ def test_direct_results_do_not_depend_on_thread_count_and_fields_follow_rebuilds
             numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         s = sim.scene.spheres
         results.append((s.position.copy(), s.velocity.copy(), sim.scene.stress.copy()))
-        work = sim._lub_work
+        work = sim.fluid.work
         slot = int(work[LW_SLOT])
         valid = work[LW_HEADER + 32 * int(work[1])::slot][:sim.scene.contacts.first.shape[0]]
         assert valid.sum() > 0               # fields stored for the pairs in the film

@@ -17,6 +17,7 @@ import numpy as np
 from . import effects, laws, neighbors, ordering
 from . import walls as wall_logic
 from .cycle_prep import SceneSummary, scene_summary
+from .fluid import FluidWork
 from .recovery import Checkpoint, Recovery
 from .records import (BlockBuffers, CellArrays, FluidSettings, PairArrays, SphereArrays,
                       WallState)
@@ -235,8 +236,7 @@ class _Kept:
     layout: object
     box_note: str
     notes: list
-    lub_work: object
-    lub_key: object
+    fluid: object
     lubricated_pairs: int
 
 
@@ -319,8 +319,7 @@ class Simulation:
         self._threaded = None    # the threads' blocks and buffers (_threaded_buffers)
         self._cp_floats = None   # the checkpoint's buffer (_checkpoint)
         self._targets_packed = None     # the servo's targets, packed (_check_cycle)
-        self._lub_work = None    # the fluid's work array and its (method, grid)
-        self._lub_key = None
+        self.fluid = FluidWork()   # the pore fluid's work array (fluid.py)
 
     # ----- materials and settings -------------------------------------------------------
     def set_radius(self, radius, size_type):
@@ -493,73 +492,16 @@ class Simulation:
             self.scene.contacts.valid = False
 
     def _lubrication_arrays(self):
-        """(params, work) for the step loop (lubrication_pass.make_work).  The work array lives
-        on as long as the method, grid and pair list do: it carries each pair's pressure field
-        of the direct method from one step (and one CYCLE command) to the next, and the fields
-        follow the pairs across list rebuilds (rebuild_contacts); the database table is built,
-        or read from its cache, here, once."""
-        from ..lubrication.constants import M_DATABASE, M_DIRECT, P_WARM, default_params
-        from .lubrication_pass import LW_PAIRS, make_work
-        lub = self.scene.lubrication
-        params = default_params(hmin=lub.hmin, hmax=lub.hmax, tol=lub.tol)
-        if not lub.on:
-            return params, np.zeros(1)
-        if lub.method == M_DIRECT:
-            params[P_WARM] = 2.0    # warm start from each pair's field, rescaled
-        n_pairs = self.scene.contacts.first.shape[0]
-        key = (lub.method, lub.grid)
-        work = self._lub_work
-        if (work is None or self._lub_key != key
-                or (lub.method != M_DATABASE and int(work[LW_PAIRS]) != n_pairs)):
-            table = None
-            if lub.method == M_DATABASE:
-                from ..lubrication.database import get_database
-                table = get_database().packed()
-            work = make_work(lub.method, lub.grid, n_pairs, table)
-            self._lub_work, self._lub_key = work, key
-        return params, work
+        """(params, work) for the step loop (fluid.FluidWork.arrays)."""
+        return self.fluid.arrays(self.scene.lubrication, self.scene.contacts.first.shape[0])
 
     def lubrication_measure(self):
         """Size of the fluid forces of the last step against the contact forces: a dict with
         the mean and largest fluid force (pairs with a fluid force), the mean and largest
         contact normal force, their ratios, and the fluid's share of the deviator stress.
         None when lubrication is off or no step has run with it."""
-        from .lubrication_pass import LW_FMAX, LW_FSUM, LW_NFORCE, LW_STRESS
-        work = self._lub_work
-        if work is None or not self.scene.lubrication.on or work.shape[0] < LW_STRESS + 9:
-            return None
-        c = self.scene.contacts
-        fn = c.normal_force[c.normal_force > 0.0] if c.readable else np.zeros(0)
-        n_f = int(work[LW_NFORCE])
-        mean_f = float(work[LW_FSUM]) / n_f if n_f else 0.0
-        mean_c = float(fn.mean()) if fn.size else 0.0
-        t = work[LW_STRESS:LW_STRESS + 9].reshape(3, 3)
-        fluid = -0.5 * (t + t.T) / self.scene.cell.volume
-        st = self.scene.stress
-        q_fluid = fluid[2, 2] - 0.5 * (fluid[0, 0] + fluid[1, 1])
-        q_all = st[2, 2] - 0.5 * (st[0, 0] + st[1, 1])
-        return dict(pairs=n_f, mean_fluid=mean_f, max_fluid=float(work[LW_FMAX]),
-                    mean_contact=mean_c, max_contact=float(fn.max()) if fn.size else 0.0,
-                    ratio_mean=mean_f / mean_c if mean_c else 0.0,
-                    ratio_max=float(work[LW_FMAX]) / mean_c if mean_c else 0.0,
-                    deviator_share=q_fluid / q_all if q_all else 0.0)
-
-    def _lubrication_inherit(self, source):
-        """After a list rebuild: carry the stored pressure fields over to the new pair list."""
-        work = self._lub_work
-        lub = self.scene.lubrication
-        if work is None or not lub.on or self._lub_key != (lub.method,
-                                                                              lub.grid):
-            return
-        from ..lubrication.constants import M_DATABASE, M_DIRECT
-        from .lubrication_pass import inherit_pair_store, make_work
-        if lub.method != M_DIRECT:
-            if lub.method != M_DATABASE:   # closed, thesis: only the size follows the list
-                self._lub_work = make_work(lub.method, lub.grid, source.shape[0])
-            return
-        new = make_work(lub.method, lub.grid, source.shape[0])
-        inherit_pair_store(work, new, source)
-        self._lub_work = new
+        sc = self.scene
+        return self.fluid.measure(sc.lubrication, sc.contacts, sc.cell.volume, sc.stress)
 
     def _refresh_masses(self):
         s = self.scene.spheres
@@ -873,10 +815,8 @@ class Simulation:
         """A copy of everything a run changes, for restore_state to put back exactly: the scene,
         and what lives beside it (the random numbers, the box layout and its note, the notes,
         the direct method's pressure fields, which warm-start the next solves)."""
-        work = self._lub_work
         return _Kept(copy.deepcopy(self.scene), self.rng.bit_generator.state, self._layout,
-                     self.box_note, list(self.notes), None if work is None else work.copy(),
-                     self._lub_key, self.lubricated_pairs)
+                     self.box_note, list(self.notes), self.fluid.copy(), self.lubricated_pairs)
 
     def restore_state(self, kept):
         """Put back what copy_state copied (once: the copy becomes the state).  The next Cycle
@@ -886,7 +826,7 @@ class Simulation:
         self.scene, kept.scene = kept.scene, None
         self.rng.bit_generator.state = kept.rng
         self._layout, self.box_note, self.notes = kept.layout, kept.box_note, kept.notes
-        self._lub_work, self._lub_key = kept.lub_work, kept.lub_key
+        self.fluid = kept.fluid
         self.lubricated_pairs = kept.lubricated_pairs
         self._plan = self._recovery = None
 
@@ -944,7 +884,7 @@ class Simulation:
         ordering.reorder(sc, order)
         self._threaded = None
         # the direct method's stored fields belong to the old pairs: the next solves start cold
-        self._lub_work = None
+        self.fluid = FluidWork()
 
     def _sort_due(self):
         """Whether the spheres are to be sorted before the next step (SORT_FROM, SORT_EVERY):
@@ -996,7 +936,7 @@ class Simulation:
         if w.on:
             self._wall_members()
             start, first, second = wall_logic.drop_pairs(start, first, second, w.member)
-        self._lubrication_inherit(c.relist(start, first, second, s.count, skin))
+        self.fluid.inherit(self.scene.lubrication, c.relist(start, first, second, s.count, skin))
         self._threaded = None
 
     def _threaded_buffers(self, blocks=1):
@@ -1025,17 +965,16 @@ class Simulation:
         """A recovery.Checkpoint of the scene, with the fluid's work array (the direct
         method's pressure fields warm-start the next solves; a list rebuild replaces the
         array, so the copy is of the array itself)."""
-        work = self._lub_work
-        lub = (work.copy(), self._lub_key) if self.scene.lubrication.on and work is not None \
+        fluid = self.fluid.copy() if self.scene.lubrication.on and self.fluid.work is not None \
             else None
-        cp = Checkpoint.take(self.scene, self._cp_floats, lub)
+        cp = Checkpoint.take(self.scene, self._cp_floats, fluid)
         self._cp_floats = cp.buffer
         return cp
 
     def _restore(self, cp):
-        lub = cp.restore(self.scene)
-        if lub is not None:
-            self._lub_work, self._lub_key = lub[0].copy(), lub[1]
+        fluid = cp.restore(self.scene)
+        if fluid is not None:
+            self.fluid = fluid.copy()
 
     def _summary(self, targets=None):
         """cycle_prep.scene_summary of the scene now, as a SceneSummary (the fastest strain
@@ -1481,17 +1420,8 @@ class Simulation:
         meta = {"rng": self.rng.bit_generator.state, "planar": self.planar,
                 "window": None if self.window is None else [float(v) for v in self.window]}
         meta.update(extra_meta or {})
-        arrays = {}
-        # the direct method's per-pair pressure fields start the next solves: without them a
-        # restart would continue only to within the solver tolerance, not bit for bit
-        work = self._lub_work
-        lub = self.scene.lubrication
-        if work is not None and lub.on and self._lub_key == (lub.method,
-                                                                                lub.grid):
-            from ..lubrication.constants import M_DIRECT
-            if lub.method == M_DIRECT:
-                arrays["lubrication_work"] = work
-                meta["lubrication_work_key"] = [int(lub.method), int(lub.grid)]
+        arrays, fluid_meta = self.fluid.for_snapshot(self.scene.lubrication)
+        meta.update(fluid_meta)
         snapshot.save(path, self.scene, {"meta": meta, "arrays": arrays})
 
     @classmethod
@@ -1521,28 +1451,9 @@ class Simulation:
         key = meta.get("lubrication_work_key")
         work = extra.get("arrays", {}).get("lubrication_work")
         if key is not None and work is not None and work.dtype == np.float64 and work.ndim == 1:
-            if not sim._lubrication_work_fits(key, work):
+            if not FluidWork.fits(key, work, MAX_REYNOLDS_GRID):
                 raise snapshot.SnapshotError(f"{path} holds an impossible state: its "
                                              f"lubrication work array does not match its "
                                              f"method, grid and pairs", "invalid")
-            sim._lub_work, sim._lub_key = work.copy(), tuple(key)
+            sim.fluid = FluidWork(work.copy(), tuple(key))
         return sim, meta
-
-    def _lubrication_work_fits(self, key, work):
-        """Whether a stored work array of the direct method has the layout make_work gives
-        for its method, grid and the scene's pairs (the kernels index it by its header)."""
-        from ..lubrication.constants import M_DIRECT
-        from .lubrication_pass import LW_CHUNKS, LW_HEADER, LW_PAIRS, LW_SLOT, make_work
-        if not (isinstance(key, list) and len(key) == 2 and all(type(v) is int for v in key)):
-            return False
-        method, grid = key
-        if method != M_DIRECT or not 2 <= grid <= MAX_REYNOLDS_GRID:
-            return False
-        if work.shape[0] < LW_HEADER or not np.all(np.isfinite(work)):
-            return False
-        pairs = work[LW_PAIRS]
-        if pairs != int(pairs) or not 0 <= pairs <= work.shape[0]:
-            return False
-        fresh = make_work(method, grid, int(pairs))
-        return (work.shape == fresh.shape
-                and np.array_equal(work[LW_CHUNKS:LW_SLOT + 1], fresh[LW_CHUNKS:LW_SLOT + 1]))
