@@ -31,7 +31,6 @@ def _fix(sim):
 CASES = {
     "contacts": (lambda sim: None, None),
     "dashpots": (lambda sim: sim.set_damping(0.3, 1.0, 1, 0), None),
-    "rolling": (lambda sim: sim.set_pair_parameter("rolling_friction", 0.2, 1, 1), None),
     "mass damping": (lambda sim: sim.set_damping(0.3, 1.0, 0, 1), None),
     "gravity": (lambda sim: sim.set_gravity(0.0, 0.0, -100.0), None),
     "fixity": (_fix, None),

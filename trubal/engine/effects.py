@@ -25,9 +25,10 @@ class Effect:
 
 
 EFFECTS = (
-    Effect("contacts", "the contact laws: springs, friction, Hertz-Mindlin (laws/)", True),
+    # (every law of laws/ acts in the one per-pair function both loops call: laws.pair_law)
+    Effect("contacts", "the contact laws: springs, friction, Hertz-Mindlin, rolling (laws/)",
+           True),
     Effect("dashpots", "the stiffness-proportional contact dashpots (laws/dashpots.py)", True),
-    Effect("rolling", "rolling resistance (laws/rolling.py)", True),
     Effect("mass damping", "the mass-proportional damping of motion (motion.py)", True),
     Effect("gravity", "body forces (gravity.py)", True),
     Effect("fixity", "held velocity components (motion.py)", True),

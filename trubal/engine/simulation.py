@@ -1159,8 +1159,6 @@ class Simulation:
         on = ["contacts"]
         if plan.beta > 0.0:
             on.append("dashpots")
-        if plan.laws[2] is not None:
-            on.append("rolling")
         if plan.alpha > 0.0:
             on.append("mass damping")
         if plan.gravity is not None:
