@@ -174,11 +174,14 @@ def test_rolling_resistance_saves_and_restarts_bit_for_bit(assembly, tmp_path):
 
 
 def test_rolling_command_sets_the_table_and_refuses_a_negative_coefficient(tmp_path):
-    ses = Session(out=io.StringIO(), err=io.StringIO(), options=Options(workdir=str(tmp_path)))
+    out = io.StringIO()
+    ses = Session(out=out, err=io.StringIO(), options=Options(workdir=str(tmp_path)))
     ses.execute("start 60 60 60 27 40 0")
     ses.execute("rol 0.15 1 2")
     t = ses.sim.scene.materials.rolling_friction
     assert t[1, 2] == t[2, 1] == 0.15 and t[1, 1] == 0.0
+    ses.execute("pr i")
+    assert "rolling resistance: mu_r up to 0.15" in out.getvalue()
     with pytest.raises(SessionError) as e:
         ses.execute("rol -0.1 1 1")
     assert "not negative" in str(e.value)

@@ -22,8 +22,8 @@ from numba.core import types
 from numba.extending import overload
 
 from . import dashpots, hertz, linear, rolling
-from .base import HistoryField, Law, PairTable
-from .dashpots import IMPLICIT, dashpot_force
+from .base import HistoryField, Law, PairTable  # noqa: F401 (what a law module declares)
+from .dashpots import dashpot_force
 from .hertz import hertz_stiffness
 from .kinematics import normal_and_tangent, turn_into_plane
 from .linear import coulomb_shear
