@@ -17,7 +17,7 @@ EXPECTED = {"start": "Start", "run": None, "rad": "RAdius", "gen": "GENerate", "
 EVERY_DECK_WORD = dict(EXPECTED, **{
     "cr": "CReat", "gravity": "GRAvity", "fix": "Fix", "zero": "Zero", "reset": "RESet",
     "window": "Window", "hertz": "HERTZ", "2-d": "2-D", "plot": "Plot", "probe": "PRObe",
-    "wall": "WALL", "vis": "VIScosity"})
+    "wall": "WALL", "vis": "VIScosity", "rol": "ROLling"})
 
 
 @pytest.mark.parametrize("deck", ["compaction.dat", "triaxial.dat", "triaxial-long.dat"])

@@ -201,6 +201,13 @@ def _named(quantity):
     return quantity.replace("_", " ")
 
 
+def _not_negative(quantity, value, what):
+    """Refuse a value that is not a finite number of at least zero; ``what`` names it."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise EngineError("negative", f"{what} must be finite and not negative (got "
+                          f"{value:g})", quantity=quantity, value=value)
+
+
 def _finite_positive(quantity, value, **where):
     if not (math.isfinite(value) and value > 0.0):
         raise EngineError("not_positive", f"the {_named(quantity)} must be a finite number "
@@ -370,9 +377,7 @@ class Simulation:
         self._pair_table(self.scene.materials.shear_stiffness, k, a, b)
 
     def set_friction(self, mu, a, b):
-        if not (math.isfinite(mu) and mu >= 0.0):
-            raise EngineError("negative", f"friction coefficient must be finite and not "
-                              f"negative (got {mu:g})", quantity="friction", value=mu)
+        _not_negative("friction", mu, "friction coefficient")
         self._pair_table(self.scene.materials.friction, mu, a, b)
 
     def set_pair_parameter(self, name, value, a, b):
@@ -380,22 +385,15 @@ class Simulation:
         if name not in laws.TABLE_INDEX:
             raise EngineError("unknown_name", f"no contact law has a table named {name!r}",
                               quantity="pair_table", value=name, known=sorted(laws.TABLE_INDEX))
-        if not (math.isfinite(value) and value >= 0.0):
-            raise EngineError("negative", f"the {_named(name)} must be finite and not negative "
-                              f"(got {value:g})", quantity=name, value=value)
+        _not_negative(name, value, f"the {_named(name)}")
         self._pair_table(self.scene.materials.tables[name], float(value), a, b)
         self._plan = None
 
     def set_damping(self, fraction, frequency, mass_off, stiffness_off, dashpot=None):
         """Rayleigh damping; ``dashpot``: how the contact dashpots are written (a name of
         dashpots.VARIANTS), None to keep the current one."""
-        if not (math.isfinite(fraction) and fraction >= 0.0):
-            raise EngineError("negative", f"damping fraction must be finite and not negative "
-                              f"(got {fraction:g})", quantity="damping_fraction", value=fraction)
-        if not (math.isfinite(frequency) and frequency >= 0.0):
-            raise EngineError("negative", f"damping frequency must be finite and not negative "
-                              f"(got {frequency:g})", quantity="damping_frequency",
-                              value=frequency)
+        _not_negative("damping_fraction", fraction, "damping fraction")
+        _not_negative("damping_frequency", frequency, "damping frequency")
         for name, v in (("mass_damping_off", mass_off), ("stiffness_damping_off",
                                                           stiffness_off)):
             if v not in (0, 1):
@@ -431,10 +429,7 @@ class Simulation:
         if not math.isfinite(gain):
             raise EngineError("not_finite", f"the servo gain must be a finite number (got "
                               f"{gain:g})", quantity="servo_gain", value=gain)
-        if not (math.isfinite(max_rate) and max_rate >= 0.0):
-            raise EngineError("negative", f"the servo's strain-rate limit must be finite and "
-                              f"not negative (got {max_rate:g})", quantity="rate_limit",
-                              value=max_rate)
+        _not_negative("rate_limit", max_rate, "the servo's strain-rate limit")
         self.scene.servo.gain, self.scene.servo.max_strain_rate = float(gain), float(max_rate)
 
     def set_servo_mode(self, mode):
@@ -446,9 +441,7 @@ class Simulation:
     def set_lubrication(self, viscosity, method="direct", grid=20, hmin=0.1, hmax=1.0, tol=None):
         """VIScosity: pore-fluid lubrication between pairs closer than hmax (0 = off)."""
         from ..lubrication.constants import METHOD_NAMES
-        if not (math.isfinite(viscosity) and viscosity >= 0.0):
-            raise EngineError("negative", f"the viscosity must be finite and not negative "
-                              f"(got {viscosity:g})", quantity="viscosity", value=viscosity)
+        _not_negative("viscosity", viscosity, "the viscosity")
         name = str(method).lower()
         if name not in METHOD_NAMES:
             raise EngineError("unknown_name", f"unknown lubrication method {method!r}: use "
@@ -751,9 +744,7 @@ class Simulation:
         return self.scene.walls
 
     def set_wall_gain(self, g):
-        if not (math.isfinite(g) and g >= 0.0):
-            raise EngineError("negative", f"the wall gain must be finite and not negative "
-                              f"(got {g:g})", quantity="wall_gain", value=g)
+        _not_negative("wall_gain", g, "the wall gain")
         self.scene.walls.gain = float(g)
 
     def set_wall_stress(self, sig):
@@ -764,9 +755,7 @@ class Simulation:
         self.scene.walls.servo = True
 
     def set_wall_max_velocity(self, v):
-        if not (math.isfinite(v) and v >= 0.0):
-            raise EngineError("negative", f"the wall velocity limit must be finite and not "
-                              f"negative (got {v:g})", quantity="wall_velocity_limit", value=v)
+        _not_negative("wall_velocity_limit", v, "the wall velocity limit")
         self.scene.walls.max_velocity = float(v)
 
     def set_wall_x_velocity(self, vbot, vtop):
