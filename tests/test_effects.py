@@ -77,7 +77,7 @@ def test_each_effect_acts_and_every_loop_carries_it(scene, name, monkeypatch):
     threaded = _run(on, 2, targets)
     # the one-parallel-loop runner takes exactly the scenes whose effects it carries
     assert threaded.last_loop == ("blocks" if effect.blocks else "phases")
-    assert threaded._plan.effects & effects.BIT[name]
+    assert name in threaded.last_effects
     monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
     serial = _run(on, 1, targets)
     assert serial.last_loop == "phases" and serial._threaded is None

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trubal.engine import simulation as simmod
-from trubal.engine.stepper import STAT_KINETIC
+from trubal.engine.stepper import STAT_KINETIC, STAT_LOOP
 from helpers import lattice
 
 
@@ -213,9 +213,13 @@ def test_one_parallel_loop_per_run_gives_the_bits_of_one_per_phase(scene, monkey
         assert got.scene.time == serial.scene.time
     # the stats too (the kinetic energy is summed per chunk of spheres in blocks, so only
     # its rounding may differ from the serial sum)
-    assert one_loop._plan.stats.tolist() == per_phase._plan.stats.tolist()
+    # (the one-loop run did run as one loop: with a thread for each block it is taken)
+    assert one_loop.last_loop == "blocks" and per_phase.last_loop == "phases"
+    same = [k for k in range(one_loop._plan.stats.shape[0]) if k != STAT_LOOP]
+    assert one_loop._plan.stats[same].tolist() == per_phase._plan.stats[same].tolist()
     kinetic = STAT_KINETIC
-    for k, (a, b) in enumerate(zip(one_loop._plan.stats, serial._plan.stats)):
+    for k in same:
+        a, b = one_loop._plan.stats[k], serial._plan.stats[k]
         assert a == b or (k == kinetic and abs(a - b) <= 1e-12 * abs(b)), (k, a, b)
     s = serial.scene.spheres
     held = s.storage_index(5)

@@ -1165,6 +1165,11 @@ class Simulation:
         return effects.mask(on)
 
     @property
+    def last_effects(self):
+        """The effects (effects.EFFECTS' names) the last Cycle carried, [] before any."""
+        return [] if self._plan is None else effects.names(self._plan.effects)
+
+    @property
     def last_loop(self):
         """Which step loop ran the last Cycle: "phases" (stepper.run_steps) or "blocks"
         (stepper._run_blocks), None before any."""

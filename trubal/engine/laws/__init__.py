@@ -87,8 +87,11 @@ def time_step_stiffness(tables):
         if law.time_step_stiffness is None or (law.active is not None
                                                and not law.active(tables)):
             continue
-        part = law.time_step_stiffness(tables)
-        k = part if k is None else k + part
+        # (a coefficient too large for its square gives k = inf: the time step is then 0,
+        # which a Cycle refuses with a message; numpy's warning would say nothing more)
+        with np.errstate(over="ignore", invalid="ignore"):
+            part = law.time_step_stiffness(tables)
+            k = part if k is None else k + part
     return k
 
 
