@@ -18,21 +18,20 @@ from . import effects, laws, neighbors, ordering
 from . import walls as wall_logic
 from .cycle_prep import SceneSummary, scene_summary
 from .fluid import FluidWork
+from .plan import OVERLAP_LIMIT, RunPlan, Watch
 from .recovery import Checkpoint, Recovery
-from .records import (BlockBuffers, CellArrays, FluidSettings, PairArrays, SphereArrays,
-                      WallState)
+from .records import BlockBuffers
 from .laws.dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
 from .laws.dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
 from .laws.dashpots import explicit_dashpot_load
 from .errors import RANGE_QUANTITIES  # noqa: F401 (the engine's errors, for their callers)
-from .errors import EngineError, InstabilityError, Note, OutOfRange
+from .errors import EngineError, InstabilityError, Note, OutOfRange  # noqa: F401
 from .generate import place_spheres
 from .measure import (LOADED_FRACTION, contact_statistics, coordination_measures,
                       inertial_number, solid_volume)
 from .servo import check_targets, pack_targets
 from .state import (N_TYPES, Cell, Scene)
-from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME, N_RUN, N_SERVO,
-                      N_STATS, RUN_CELL, RUN_SERVO_ACTIVE, RUN_SERVO_VALUES, RUN_STATS,
+from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME,
                       RUN_THREADS, STAT_KINETIC, STAT_SERVO_SWINGS,
                       STAT_LUB_CAP, STAT_LUB_IMPLICIT, STAT_LUB_OUT, STAT_LUB_PAIRS,
                       STATUS_DONE, STATUS_NONFINITE, STATUS_OVERLAP,
@@ -121,7 +120,6 @@ def _threads_now():
             return 0
     return threads
 MAX_REYNOLDS_GRID = 400   # nodes per side: a finer grid only costs memory and time
-OVERLAP_LIMIT = 0.5  # of the smaller radius: beyond this the run is not physical
 # Verlet skin, of the smallest radius.  A pure cost setting (every pair in range is listed
 # whatever it is; results are bit-identical): 0.1 lists 3.4 pairs per sphere in the dense
 # scenes against 3.9 at 0.25, 8% faster at N = 3000, and the more frequent rebuilds of a fast
@@ -223,18 +221,6 @@ def _type(quantity, value):
     return int(value)
 
 
-class _Plan:
-    """What a run takes besides the state: checked once per Cycle, and kept for the next one
-    when nothing has touched the scene in between (cycle's ``resume``)."""
-    __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "laws", "hertz_on",
-                 "held", "gravity", "lubrication", "sorting", "scalars", "skin", "reach",
-                 "fixity", "walls", "has_fixity", "step_per_mass", "threaded", "alpha", "beta",
-                 "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch", "effects")
-
-    def __init__(self):
-        self.at = None
-
-
 @dataclass(slots=True)
 class _Kept:
     """Simulation.copy_state's copy."""
@@ -245,52 +231,6 @@ class _Kept:
     notes: list
     fluid: object
     lubricated_pairs: int
-
-
-class _Watch:
-    """Signs of a run going wrong that no single step shows, looked at between chunks."""
-    __slots__ = ("ke", "growing", "warned")
-    GROWTH = 10.0      # kinetic energy growing this much per chunk ...
-    CHUNKS = 3         # ... this many chunks in a row, beyond the elastic energy, is a blow-up
-    SWINGS = 4         # servo rate slammed from +edmax to -edmax this often in a chunk: hunting
-
-    @staticmethod
-    def _elastic(sim):
-        """Energy in the normal springs (an upper bound's worth: the softest spring)."""
-        c = sim.scene.contacts
-        kn = sim.scene.materials.normal_stiffness
-        if not c.normal_force.size or kn.max() <= 0:
-            return 0.0
-        return 0.5 * float(np.sum(c.normal_force ** 2)) / float(kn[kn > 0].min())
-
-    def __init__(self):
-        self.ke = None
-        self.growing = 0
-        self.warned = False
-
-    def look(self, sim, targets, stats):
-        """The chunk's ``stats`` from the step loop (its count of servo swings is cleared);
-        the data of a run blowing up (errors.REASONS' blowing_up), else None."""
-        ke = stats.item(STAT_KINETIC)
-        last, self.ke = self.ke, ke
-        if last is not None and ke > self.GROWTH * last and ke > self._elastic(sim):
-            self.growing += 1
-            if self.growing >= self.CHUNKS:
-                return {"chunks": self.CHUNKS, "fraction": sim.scene.time_step_fraction}
-        else:
-            self.growing = 0
-        swings = stats.item(STAT_SERVO_SWINGS)
-        if swings:
-            stats[STAT_SERVO_SWINGS] = 0
-            if targets and not self.warned and swings >= self.SWINGS:
-                self.warned = True
-                servo = sim.scene.servo
-                sim.notes.append(Note(
-                    "servo_hunting", f"the servo is hunting: its strain rate jumped between its "
-                    f"limits +-{servo.max_strain_rate:g} {int(swings)} times in the last chunk; "
-                    f"reduce its gain (now {servo.gain:g})", swings=int(swings),
-                    rate_limit=servo.max_strain_rate, gain=servo.gain))
-        return None
 
 
 class Simulation:
@@ -1054,45 +994,17 @@ class Simulation:
                              largest_fraction=sc.time_step_fraction * limit / load)
 
     def _plan_run(self, targets):
-        """Check the scene and gather what the step loop takes besides the state (_Plan)."""
+        """Check the scene and gather what the step loop takes besides the state
+        (plan.RunPlan)."""
         dt, summary, (values, active) = self._check_cycle(targets)
-        rmax, held = summary.largest_radius, summary.any_held
-        hertz_on, gravity_on = summary.hertz_on, summary.gravity_on
         sc = self.scene
         s, c = sc.spheres, sc.contacts
         if not c.valid or c.drift.shape[0] != s.count:
             self.rebuild_contacts()
-        plan = _Plan()
-        plan.scene, plan.targets = sc, dict(targets)
-        # (a target of 0 is checked afresh: 0.0 == -0.0 would keep the other's sign)
-        plan.has_zero = 0.0 in plan.targets.values()
-        plan.watch = _Watch()
-        plan.dt, plan.rmax = dt, rmax
-        # the run's numbers (stepper's RUN_*); the cell's scalars and the stats are views
-        numbers = plan.numbers = np.zeros(N_RUN)
-        numbers[RUN_SERVO_VALUES:RUN_SERVO_VALUES + N_SERVO] = values
-        numbers[RUN_SERVO_ACTIVE:RUN_SERVO_ACTIVE + N_SERVO] = active
-        plan.scalars = numbers[RUN_CELL:RUN_CELL + 3]
-        plan.stats = numbers[RUN_STATS:RUN_STATS + N_STATS]
-        plan.hertz_on, plan.held = hertz_on, held
-        plan.gravity = sc.gravity if gravity_on else None
-        lub = sc.lubrication
-        if lub.viscosity > 0.0:
-            lub_params, lub_work = self._lubrication_arrays()
-            # (the thread count is read here: numba cannot cache a kernel that asks for it)
-            plan.lubrication = FluidSettings(float(lub.viscosity), int(lub.method),
-                                             int(lub.grid), lub_params, _thread_count(),
-                                             lub_work)
-        else:
-            plan.lubrication = None
-        mat = sc.materials
-        plan.laws = laws.kernel_laws(
-            mat.tables,
-            (s.size_type, mat.hertz_shear_modulus, mat.hertz_poisson) if hertz_on else None)
+        fluid = self._lubrication_arrays() if sc.lubrication.viscosity > 0.0 else None
+        # (the thread count is read here: numba cannot cache a kernel that asks for it)
+        plan = RunPlan(sc, targets, dt, summary, values, active, fluid, _thread_count())
         plan.sorting = s.count >= SORT_FROM
-        plan.alpha = sc.damping.mass_coefficient
-        plan.beta = sc.damping.stiffness_coefficient
-        plan.dashpot = sc.damping.dashpot
         self._refresh_plan(plan, full=True)
         return plan
 
@@ -1101,68 +1013,16 @@ class Simulation:
         work array, run_steps' arguments); ``full`` also what holds a sphere's index (the
         fixities with the walls'), made again after a sort or a restore."""
         sc = self.scene
-        s, c = sc.spheres, sc.contacts
-        plan.skin, plan.reach = self._list_reach(plan.rmax)
-        if full:
-            w = sc.walls
-            if not w.on:
-                plan.fixity, plan.walls, plan.has_fixity = s.fixity, None, plan.held
-            else:
-                self._wall_members()
-                fixed = wall_logic.held_components(s.fixity, w.member)
-                w_params = np.array([w.gain, w.normal_stress, w.max_velocity, float(w.servo)])
-                plan.fixity, plan.has_fixity = fixed, bool(np.any(fixed))
-                plan.walls = WallState(w.member, w.position, w.velocity, w.x_velocity, w.stress,
-                                       w_params)
-            # (the same divisions motion made: the same bits)
-            plan.step_per_mass = np.stack((plan.dt / s.mass, plan.dt / s.inertia), axis=1)
+        skin, reach = self._list_reach(plan.rmax)
+        if full and sc.walls.on:
+            self._wall_members()
         # a block per thread: any number of blocks gives the same bits (and asking numba for
         # its thread count costs microseconds: small scenes do not ask)
-        plan.threaded = None if s.count < THREADED_FROM else \
+        threaded = None if sc.spheres.count < THREADED_FROM else \
             self._threaded_buffers(_thread_count())
-        if plan.lubrication is not None:   # the work array follows the list
-            plan.lubrication = plan.lubrication._replace(work=self._lubrication_arrays()[1])
-        # run_steps' arguments after the step count: the arrays are the scene's own, which
-        # only a rebuild, a sort or a restore replaces (each refreshes the plan)
-        cell, servo = sc.cell, sc.servo
-        plan.effects = self._effects(plan)
-        plan.numbers[:RUN_THREADS] = (
-            plan.dt, servo.gain, servo.max_strain_rate, servo.mode, plan.alpha, plan.beta,
-            plan.dashpot, plan.has_fixity, self.planar, plan.skin, plan.reach, OVERLAP_LIMIT,
-            plan.effects)
-        plan.args = (
-            plan.numbers,
-            SphereArrays(s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
-                         s.mass, s.inertia, plan.step_per_mass, s.surface_type, plan.fixity,
-                         s.force, s.moment),
-            PairArrays(c.first, c.second, c.history, c.drift),
-            CellArrays(cell.lengths, cell.strain_rate, sc.stress),
-            plan.laws, plan.gravity, plan.lubrication, plan.walls, plan.threaded)
+        work = self._lubrication_arrays()[1] if plan.lubrication is not None else None
+        plan.refresh(sc, self.planar, skin, reach, threaded, work, full)
         plan.entry = _step_entry(plan.args, False)
-        plan.synced = False
-
-    def _effects(self, plan):
-        """The effects this run carries (effects.py), as the step loops read them."""
-        sc = self.scene
-        rates = sc.cell.strain_rate
-        on = ["contacts"]
-        if plan.beta > 0.0:
-            on.append("dashpots")
-        if plan.alpha > 0.0:
-            on.append("mass damping")
-        if plan.gravity is not None:
-            on.append("gravity")
-        if plan.has_fixity:
-            on.append("fixity")
-        if plan.targets:
-            on.append("servo")
-        if rates[0] != 0.0 or rates[1] != 0.0 or rates[2] != 0.0 or rates[3] != 0.0:
-            on.append("strain")
-        if plan.walls is not None:
-            on.append("walls")
-        if plan.lubrication is not None:
-            on.append("lubrication")
-        return effects.mask(on)
 
     @property
     def last_effects(self):
@@ -1313,9 +1173,9 @@ class Simulation:
                 # the watch has something to weigh only after a jump in kinetic energy or a
                 # servo swing; a quiet chunk is settled here, without the call
                 ke = stats.item(STAT_KINETIC)
-                if (watch.ke is not None and ke > _Watch.GROWTH * watch.ke) \
+                if (watch.ke is not None and ke > Watch.GROWTH * watch.ke) \
                         or stats.item(STAT_SERVO_SWINGS):
-                    why = watch.look(self, targets, stats)
+                    why = watch.look(sc, targets, stats, self.notes)
                     if why:
                         at = sc.cycle
                         self._recover()
