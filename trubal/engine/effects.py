@@ -4,13 +4,13 @@ stepper.run_steps runs a step phase by phase (each pass over the spheres or pair
 its own, parallel where it pays); stepper._run_blocks runs the whole run as one parallel loop,
 a block of spheres per thread, and carries fewer effects.  Which effects are on is one number,
 a bit per effect (``mask``), in the run's numbers (stepper.RUN_EFFECTS): the planner
-(Simulation._plan_run) sends a run to the blocks loop only when that loop carries every
+(plan.RunPlan) sends a run to the blocks loop only when that loop carries every
 effect that is on, and each loop refuses a run with an effect it does not carry
 (stepper.STATUS_UNCARRIED) instead of leaving the effect out.  tests/test_effects.py runs every
 effect through both loops.
 
 Adding an effect: a row here (``blocks``: whether _run_blocks carries it), its switch in
-Simulation._effects, its code in the loops that carry it, and a case in tests/test_effects.py.
+plan.RunPlan.effects_on, its code in the loops that carry it, and a case in tests/test_effects.py.
 """
 from __future__ import annotations
 
