@@ -40,7 +40,9 @@ CSV = RESULTS / "mutants.csv"
 
 # module name -> (files, functions to mutate in them or None for the whole file)
 MODULES = {
-    "contact": (["trubal/engine/contact.py", "trubal/engine/contact_hertz.py"], None),
+    "contact": (["trubal/engine/contact.py", "trubal/engine/laws/__init__.py",
+                 "trubal/engine/laws/kinematics.py", "trubal/engine/laws/linear.py",
+                 "trubal/engine/laws/hertz.py", "trubal/engine/laws/rolling.py"], None),
     "motion": (["trubal/engine/motion.py"], None),
     "servo": (["trubal/engine/servo.py"], None),
     "stress_strain": (["trubal/engine/stepper.py", "trubal/engine/measure.py"],
@@ -55,7 +57,7 @@ MODULES = {
 # invariance), not bit-for-bit snapshots
 ENGINE_ORACLES = ["tests/test_contact_physics.py", "tests/test_collision.py",
                   "tests/test_conservation.py", "tests/test_invariants.py",
-                  "tests/test_pair_kinematics.py",
+                  "tests/test_pair_kinematics.py", "tests/test_rolling.py",
                   "tests/test_servo.py"]
 FLUID_ORACLES = ["tests/lubrication/test_closed_form.py", "tests/lubrication/test_reynolds.py",
                  "tests/lubrication/test_database.py"]
