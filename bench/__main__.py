@@ -21,6 +21,11 @@ rolling     bench/rolling_triaxial.py: the thesis's triaxial with and without RO
             (bench/rolling_results.json; docs/physics.md, "Rolling resistance").
 mutants     bench/mutants.py: a sampled mutation score for the physics modules against their
             fast oracle tests (`python -m bench mutants --help`; not in CI).
+peers       bench/peers.py: trubal beside LAMMPS, LIGGGHTS and YADE on the same state and
+            workload (the thesis's triaxial on a 3,000- and a 30,000-sphere sample), one and
+            two threads / ranks, interleaved, best of n, particle-steps/s; writes
+            bench/results/peers.json (`python -m bench peers --help`; a peer that is not
+            installed is skipped; not in `make test` nor CI).
 Results are printed and saved as CSV in bench/results/.
 """
 from __future__ import annotations
@@ -158,6 +163,9 @@ def main():
         from .rolling_triaxial import main as rolling
         rolling()
         return
+    if sys.argv[1:2] == ["peers"]:
+        from .peers import main as peers
+        raise SystemExit(peers(sys.argv[2:]))
     if sys.argv[1:2] == ["mutants"]:
         from .mutants import main as mutants
         mutants(sys.argv[2:])
