@@ -1,8 +1,9 @@
 """Side by side with LAMMPS, LIGGGHTS and YADE: `python -m bench peers [options]`.
 
-One run, on this machine, interleaved (for each size and each repetition: trubal, LAMMPS,
-LIGGGHTS, YADE on one thread / rank, then the same on two), best of --n, in particle-steps
-per second.  Not part of `make test`; nothing of it runs in CI.
+One run, on this machine, interleaved (for each round, for each size: trubal, LAMMPS with
+gran/hooke/history, LAMMPS with pair granular, LIGGGHTS, YADE on one thread / rank, then the
+same on two), best of --n rounds, in particle-steps per second.  Not part of `make test`;
+nothing of it runs in CI.
 
 The workload (issue 18): the thesis's triaxial on a larger sample.  A compacted sample made by
 inputs/studies/compaction-3000.dat (SEED 1, P -1e5; for 30,000 spheres the same deck with ten
@@ -340,7 +341,8 @@ def run_trubal(sav, warm, steps, threads):
         end = dict(zip(head, row))
     return {"seconds": walls[warm + steps] - walls[warm], "wall_warm": walls[warm],
             "wall_total": walls[warm + steps], "steps": steps,
-            "mean_stress_end": float(end["mean_stress"]), "contacts_end": end.get("contacts")}
+            "mean_stress_end": float(end["mean_stress"]),
+            "contacts_end": int(end["contacts"]) if end.get("contacts") else None}
 
 
 def prime_trubal(sav, threads):
@@ -419,11 +421,31 @@ def measure(code, exes, case, warm, steps, threads, keep=None):
     return r
 
 
+def one_run(res, code, exes, case, warm, steps, threads, rep):
+    n = case["state"]["count"]
+    t0 = time.perf_counter()
+    try:
+        load = os.getloadavg()[0]
+        r = measure(code, exes, case, warm, steps, threads, keep=WORK / f"inputs-{n}")
+        r["load_before"] = load
+        r["load_after"] = os.getloadavg()[0]
+    except (RuntimeError, subprocess.CalledProcessError) as e:
+        print(f"  N {n} threads {threads} {LABELS[code]}: failed: {e}")
+        return
+    r.update(code=code, N=n, threads=threads, rep=rep, wall_s=time.perf_counter() - t0)
+    res["runs"].append(r)
+    if code == "yade" and "version" in r:
+        res["versions"]["yade"] = r["version"]
+    print(f"  round {rep + 1}  N {n:6d} threads {threads} {LABELS[code]:10s} "
+          f"{r['particle_steps_per_s'] / 1e6:7.2f} M p-steps/s ({r['seconds']:.2f} s for "
+          f"{r['steps']} steps; {r['wall_s']:.0f} s wall; load {load:.2f})", flush=True)
+
+
 def table_lines(res):
     codes = [c for c in CODES if c in res["codes"]]
     head = (f"{'N':>7s} {'threads':>7s} " + " ".join(f"{LABELS[c]:>10s}" for c in codes)
-            + f" {'trubal/LAMMPS':>14s}")
-    lines = [f"M particle-steps/s, best of {res['n']} (interleaved); machine: "
+            + f" {'trubal/LAMMPS':>14s} {'rounds':>6s}")
+    lines = [f"M particle-steps/s, best of {res['n']} rounds (interleaved); machine: "
              f"{res['machine']['model']}, {res['machine']['cores']} cores", head]
     for row in res["table"]:
         cells = []
@@ -432,7 +454,11 @@ def table_lines(res):
             cells.append(f"{v / 1e6:10.2f}" if v else f"{'-':>10s}")
         ratio = (f"{row['trubal'] / row['lammps']:14.2f}" if row.get("trubal") and
                  row.get("lammps") else f"{'-':>14s}")
-        lines.append(f"{row['N']:7d} {row['threads']:7d} " + " ".join(cells) + " " + ratio)
+        rounds = min(len(row[c + "_all"]) for c in codes)
+        lines.append(f"{row['N']:7d} {row['threads']:7d} " + " ".join(cells) + " " + ratio
+                     + f" {rounds:6d}")
+    lines.append("LAMMPS: pair gran/hooke/history; LAMMPS gr.: pair granular (hooke, damping "
+                 "velocity); trubal/LAMMPS against gran/hooke/history")
     return lines
 
 
@@ -449,6 +475,8 @@ def main(argv=None):
     ap.add_argument("--codes", default=",".join(CODES))
     ap.add_argument("--quick", action="store_true",
                     help="a smoke run: 3000 spheres, 200 steps after 100, once; not saved")
+    ap.add_argument("--budget-minutes", type=float, default=None,
+                    help="leave out a later round of a size that would end past this")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args(argv)
     if a.quick:
@@ -480,6 +508,7 @@ def main(argv=None):
     work = Path(tempfile.mkdtemp(prefix="peers-"))
     t_all = time.perf_counter()
     try:
+        cases = {}
         for n in sizes:
             sav = sample(n)
             state = export(sav)
@@ -487,6 +516,7 @@ def main(argv=None):
                     "state_path": work / f"state-{n}.json"}
             write_data(state, case["data"])
             case["state_path"].write_text(json.dumps(state))
+            cases[n] = case
             res.setdefault("samples", {})[str(n)] = {
                 "source": str(sav.relative_to(ROOT)) if sav.is_relative_to(ROOT) else str(sav),
                 "cycle": state["cycle"], "dt": state["dt"], "skin": state["skin"],
@@ -494,28 +524,21 @@ def main(argv=None):
                     k: v for k, v in settings(state).items() if k != "masses"}}
             for t in threads:      # kernels compiled or loaded before anything is timed
                 prime_trubal(sav, t)
-            for rep in range(a.n):
+        block_s = {}               # how long each size's first round took
+        for rep in range(a.n):
+            for n in sizes:
+                elapsed = time.perf_counter() - t_all
+                if (a.budget_minutes and rep > 0
+                        and elapsed + block_s[n] > 60.0 * a.budget_minutes):
+                    print(f"  N {n}: round {rep + 1} left out (it would end past the "
+                          f"{a.budget_minutes:g}-minute budget)", flush=True)
+                    res.setdefault("left_out", []).append({"N": n, "rep": rep})
+                    continue
+                t_block = time.perf_counter()
                 for t in threads:
                     for code in codes:
-                        t0 = time.perf_counter()
-                        try:
-                            load = os.getloadavg()[0]
-                            r = measure(code, exes, case, warm[n], steps[n], t,
-                                        keep=WORK / f"inputs-{n}")
-                            r["load_before"] = load
-                            r["load_after"] = os.getloadavg()[0]
-                        except (RuntimeError, subprocess.CalledProcessError) as e:
-                            print(f"  N {n} threads {t} {LABELS[code]}: failed: {e}")
-                            continue
-                        r.update(code=code, N=n, threads=t, rep=rep,
-                                 wall_s=time.perf_counter() - t0)
-                        res["runs"].append(r)
-                        if code == "yade" and "version" in r:
-                            res["versions"]["yade"] = r["version"]
-                        print(f"  N {n:6d} threads {t} {LABELS[code]:9s} "
-                              f"{r['particle_steps_per_s'] / 1e6:7.2f} M p-steps/s "
-                              f"({r['seconds']:.2f} s for {r['steps']} steps; "
-                              f"{r['wall_s']:.0f} s wall)", flush=True)
+                        one_run(res, code, exes, cases[n], warm[n], steps[n], t, rep)
+                block_s.setdefault(n, time.perf_counter() - t_block)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     for n in sizes:
@@ -529,6 +552,7 @@ def main(argv=None):
             res["table"].append(row)
     res["wall_s"] = time.perf_counter() - t_all
     lines = table_lines(res)
+    res["printed"] = lines
     print("\n".join(lines))
     print(f"whole run: {res['wall_s'] / 60:.1f} minutes")
     if not a.quick:
