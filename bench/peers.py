@@ -377,16 +377,18 @@ def machine():
 
 def versions(exes):
     out = {}
-    tmp = tempfile.gettempdir()      # (LIGGGHTS writes log.liggghts where it starts, even for -h)
-    if exes.get("lammps"):
-        r = subprocess.run([exes["lammps"], "-h"], capture_output=True, text=True, cwd=tmp)
-        m = re.search(r"Large-scale Atomic/Molecular Massively Parallel Simulator - (.+)",
-                      r.stdout)
-        out["lammps"] = m.group(1).strip() if m else "?"
-    if exes.get("liggghts"):
-        r = subprocess.run([exes["liggghts"], "-h"], capture_output=True, text=True, cwd=tmp)
-        m = re.search(r"LIGGGHTS \(Version ([^,)]+)", r.stdout)
-        out["liggghts"] = m.group(1).strip() if m else "?"
+    # (LIGGGHTS writes log.liggghts where it starts, even for -h)
+    with tempfile.TemporaryDirectory() as tmp:
+        if exes.get("lammps"):
+            r = subprocess.run([exes["lammps"], "-h"], capture_output=True, text=True, cwd=tmp)
+            m = re.search(r"Large-scale Atomic/Molecular Massively Parallel Simulator - (.+)",
+                          r.stdout)
+            out["lammps"] = m.group(1).strip() if m else "?"
+        if exes.get("liggghts"):
+            r = subprocess.run([exes["liggghts"], "-h"], capture_output=True, text=True,
+                               cwd=tmp)
+            m = re.search(r"LIGGGHTS \(Version ([^,)]+)", r.stdout)
+            out["liggghts"] = m.group(1).strip() if m else "?"
     import trubal
     out["trubal"] = getattr(trubal, "__version__", "?")
     try:
