@@ -289,10 +289,12 @@ def run_lmp_like(code, exe, state, data, warm, steps, ranks, keep=None):
         raise RuntimeError(f"{code}: no loop time of the timed run in its output")
     seconds, procs, nsteps, atoms = loops[-1]
     builds = re.findall(r"Neighbor list builds\s*=\s*(\d+)", r.stdout)
+    # LAMMPS's own account of whether its ranks had their cores (LIGGGHTS does not say)
+    cpu = re.findall(r"([0-9.]+)% CPU use with", r.stdout)
     thermo = _last_thermo(r.stdout)
     return {"seconds": float(seconds), "steps": int(nsteps), "atoms": int(atoms),
             "procs": int(procs), "list_builds": int(builds[-1]) if builds else None,
-            "pressure_end": thermo}
+            "pressure_end": thermo, "cpu_use_percent": float(cpu[-1]) if cpu else None}
 
 
 def _last_thermo(out):
@@ -531,8 +533,9 @@ def main(argv=None):
         for rep in range(a.n):
             for n in sizes:
                 elapsed = time.perf_counter() - t_all
+                # (a later round can run longer than the first: a quarter of room)
                 if (a.budget_minutes and rep > 0
-                        and elapsed + block_s[n] > 60.0 * a.budget_minutes):
+                        and elapsed + 1.25 * block_s[n] > 60.0 * a.budget_minutes):
                     print(f"  N {n}: round {rep + 1} left out (it would end past the "
                           f"{a.budget_minutes:g}-minute budget)", flush=True)
                     res.setdefault("left_out", []).append({"N": n, "rep": rep})
