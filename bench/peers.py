@@ -426,12 +426,15 @@ def measure(code, exes, case, warm, steps, threads, keep=None):
     return r
 
 
-def one_run(res, code, exes, case, warm, steps, threads, rep):
+def one_run(res, code, exes, case, warm, steps, threads, rep, keep=True):
+    """One measurement, added to res["runs"]; keep: the LAMMPS / LIGGGHTS inputs and outputs
+    go to bench/results/peers/inputs-<N>/ (the last round's)."""
     n = case["state"]["count"]
     t0 = time.perf_counter()
     try:
         load = os.getloadavg()[0]
-        r = measure(code, exes, case, warm, steps, threads, keep=WORK / f"inputs-{n}")
+        r = measure(code, exes, case, warm, steps, threads,
+                    keep=WORK / f"inputs-{n}" if keep else None)
         r["load_before"] = load
         r["load_after"] = os.getloadavg()[0]
     except (RuntimeError, subprocess.CalledProcessError) as e:
@@ -543,7 +546,8 @@ def main(argv=None):
                 t_block = time.perf_counter()
                 for t in threads:
                     for code in codes:
-                        one_run(res, code, exes, cases[n], warm[n], steps[n], t, rep)
+                        one_run(res, code, exes, cases[n], warm[n], steps[n], t, rep,
+                                keep=not a.quick)
                 block_s.setdefault(n, time.perf_counter() - t_block)
     finally:
         shutil.rmtree(work, ignore_errors=True)
