@@ -43,7 +43,7 @@ def reorder(scene, order):
         swap = a > b
         i, j = np.where(swap, b, a), np.where(swap, a, b)
         history = c.history.copy()
-        history[swap] *= laws.SWAP_SIGNS
+        history[swap] *= laws.SWAP_SIGNS[:history.shape[1]]
         pairs = np.lexsort((j, i))
         c.first, c.second = i[pairs], j[pairs]
         c.history = history[pairs]

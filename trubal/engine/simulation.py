@@ -1001,6 +1001,7 @@ class Simulation:
         s, c = sc.spheres, sc.contacts
         if not c.valid or c.drift.shape[0] != s.count:
             self.rebuild_contacts()
+        c.fit_history(laws.history_width(sc.materials.tables))
         fluid = self._lubrication_arrays() if sc.lubrication.viscosity > 0.0 else None
         # (the thread count is read here: numba cannot cache a kernel that asks for it)
         plan = RunPlan(sc, targets, dt, summary, values, active, fluid, _thread_count())

@@ -231,8 +231,9 @@ class Contacts:
     start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
     first: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     second: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    # what each pair carries from step to step: laws.HISTORY_WIDTH columns, one field per
-    # law's declaration, read as attributes too (shear_force (P, 3), normal_force, sliding, ...)
+    # what each pair carries from step to step: one field per law's declaration, read as
+    # attributes too (shear_force (P, 3), normal_force, sliding, ...); the columns of the
+    # laws up to the last one the scene uses (laws.history_width, fit_history)
     history: np.ndarray = field(default_factory=lambda: laws.new_history(0))
     # displacement of each sphere since the list was built (fluctuating part)
     drift: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -250,6 +251,18 @@ class Contacts:
         rebuild before the next step (after GENerate, VIScosity, ...); the forces of the last
         step are still there to be measured and printed."""
         return self.history.shape[0] == self.first.shape[0]
+
+    def fit_history(self, width):
+        """Carry ``width`` columns of history per pair (laws.history_width): a law now used
+        starts its columns at zero, one no longer used drops them (an unused law's history
+        is zero by its own rule: rolling's cap is mu_r R* Fn = 0)."""
+        now = self.history.shape[1]
+        if now < width:
+            grown = np.zeros((self.history.shape[0], width))
+            grown[:, :now] = self.history
+            self.history = grown
+        elif now > width:
+            self.history = np.ascontiguousarray(self.history[:, :width])
 
     def relist(self, start, first, second, spheres, skin):
         """Take a newly built list (CSR ``start``, ``first``, ``second``) for ``spheres``

@@ -54,14 +54,29 @@ SWAP_SIGNS = np.concatenate([np.full(f.width, f.swap_sign) for f in HISTORY_FIEL
 VECTOR_FIELDS = tuple(f for f in HISTORY_FIELDS if f.width == 3)
 
 
-def new_history(pairs):
-    return np.zeros((pairs, HISTORY_WIDTH))
+def new_history(pairs, width=HISTORY_WIDTH):
+    return np.zeros((pairs, width))
+
+
+def history_width(tables):
+    """The columns a scene's pairs carry: every law's up to the last one the scene uses, so
+    that laws registered later and not used (rolling, in most scenes) cost no memory."""
+    width = at = 0
+    for law in LAWS:
+        w = sum(f.width for f in law.history)
+        if w and (law.active is None or law.active(tables)):
+            width = at + w
+        at += w
+    return width
 
 
 def history_field(history, name):
-    """A view of one field's columns ((P, 3) for a vector, (P,) for a scalar)."""
+    """A view of one field's columns ((P, 3) for a vector, (P,) for a scalar); zeros (a
+    copy) for a field the pairs do not carry now (its law unused)."""
     at = HISTORY_COLUMNS[name]
     width = next(f.width for f in HISTORY_FIELDS if f.name == name)
+    if at + width > history.shape[1]:
+        return np.zeros((history.shape[0], width) if width > 1 else history.shape[0])
     return history[:, at:at + width] if width > 1 else history[:, at]
 
 
@@ -174,7 +189,7 @@ def _add_rolling(roll, history, p, tables, ti, tj, nx, ny, nz, wrx, wry, wrz, kn
 @nb.njit(cache=True, inline="always")
 def clear_pair(history, p):
     """A pair that stopped touching forgets all it carried."""
-    for k in range(HISTORY_WIDTH):
+    for k in range(history.shape[1]):
         history[p, k] = 0.0
 
 
