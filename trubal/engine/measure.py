@@ -1,4 +1,6 @@
 """Measurements of the assembly: the quantities TRUBAL prints and the history records."""
+import math
+
 import numba as nb
 import numpy as np
 
@@ -32,6 +34,17 @@ def solid_volume(radius) -> float:
     return float(np.sum(4.0 / 3.0 * np.pi * radius ** 3))
 
 
+@nb.njit(cache=True, inline="always")
+def shear_rate(ed11, ed22, ed33, ed12):
+    """The largest difference of the principal rates of the cell's strain-rate tensor (ed12
+    couples x and y only, so the x-y block's two rates are in closed form, ed33 the third)."""
+    centre = 0.5 * (ed11 + ed22)
+    half = math.hypot(0.5 * (ed11 - ed22), ed12)
+    low, high = centre - half, centre + half
+    return max(high, ed33) - min(low, ed33)
+
+
+@nb.njit(cache=True)
 def inertial_number(strain_rate, radius, mass, stress):
     """I = shear rate x mean diameter x sqrt(solid density / pressure) (GDR MiDi 2004), the
     ratio of the time a grain takes to rearrange under the pressure to the time the imposed
@@ -39,18 +52,23 @@ def inertial_number(strain_rate, radius, mass, stress):
     the principal rates of the cell's strain-rate tensor (ed12 is half the simple-shear rate,
     as the cell's Lees-Edwards images slide at 2 ed12 Ly); the pressure is the mean stress,
     compression positive.  Returns (I, shear rate, mean diameter, density, pressure); I is
-    nan when nothing presses the spheres together (pressure not positive)."""
-    ed11, ed22, ed33, ed12 = (float(v) for v in strain_rate[:4])
-    rates = np.linalg.eigvalsh(np.array([[ed11, ed12, 0.0], [ed12, ed22, 0.0],
-                                         [0.0, 0.0, ed33]]))
-    shear = float(rates[-1] - rates[0])
-    if radius.shape[0] == 0:
-        return float("nan"), shear, 0.0, 0.0, 0.0
-    diameter = 2.0 * float(np.mean(radius))
-    density = float(np.sum(mass)) / solid_volume(radius)
-    pressure = -float(np.trace(stress)) / 3.0
+    nan when nothing presses the spheres together (pressure not positive).  Compiled: Cycle
+    asks for it after every command, where numpy's reductions cost more than a small scene's
+    step."""
+    shear = shear_rate(strain_rate[0], strain_rate[1], strain_rate[2], strain_rate[3])
+    n = radius.shape[0]
+    if n == 0:
+        return np.nan, shear, 0.0, 0.0, 0.0
+    radii = masses = cubes = 0.0
+    for k in range(n):
+        radii += radius[k]
+        masses += mass[k]
+        cubes += radius[k] ** 3
+    diameter = 2.0 * radii / n
+    density = masses / (4.0 / 3.0 * np.pi * cubes)
+    pressure = -(stress[0, 0] + stress[1, 1] + stress[2, 2]) / 3.0
     if not pressure > 0.0:
-        return float("nan"), shear, diameter, density, pressure
+        return np.nan, shear, diameter, density, pressure
     return shear * diameter * np.sqrt(density / pressure), shear, diameter, density, pressure
 
 
