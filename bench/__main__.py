@@ -6,7 +6,9 @@ throughput  dense periodic assemblies like the thesis's (radii 10 and 15 in numb
             kn = ks = 2e8, friction 0.3, servo at 1e5) at several N: cycles/s, particle-steps/s,
             ns per particle-step, bytes per sphere, contacts per sphere (each compacted afresh).
 perf        bench/performance.py: throughput against N (with tiled large scenes and the fitted
-            exponent), the cost of each effect alone, per-Cycle overhead, start-up time.
+            exponent), the thesis's triaxial deck on 3,000 spheres through `trubal run` on one
+            and two threads beside the internal scene, the cost of each effect alone,
+            per-Cycle overhead, start-up time.
 lubricated  bench/lubricated.py: triaxial-long.dat dry and with viscosity 1 by each method
             (`python -m bench lubricated --help` for its options).
 whole-test  bench/whole_test.py: what each setting (time step, rate, damping, sample size,
@@ -26,6 +28,10 @@ peers       bench/peers.py: trubal beside LAMMPS, LIGGGHTS and YADE on the same 
             two threads / ranks, interleaved, best of n, particle-steps/s; writes
             bench/results/peers.json (`python -m bench peers --help`; a peer that is not
             installed is skipped; not in `make test` nor CI).
+floor       bench/floor.py: this core's ceilings (multiply-adds, square roots and divisions,
+            bandwidth from each cache level) against the work of a pair counted from the
+            source, beside trubal's ns per pair (bench/results/floor.json; docs/performance.md,
+            "The floor").
 Results are printed and saved as CSV in bench/results/.
 """
 from __future__ import annotations
@@ -162,6 +168,10 @@ def main():
     if sys.argv[1:2] == ["rolling"]:
         from .rolling_triaxial import main as rolling
         rolling()
+        return
+    if sys.argv[1:2] == ["floor"]:
+        from .floor import main as floor
+        floor()
         return
     if sys.argv[1:2] == ["peers"]:
         from .peers import main as peers

@@ -1,5 +1,6 @@
-"""Performance figures (issue: performance): throughput against N, cost of each effect, the
-per-Cycle overhead, and start-up time.  `python -m bench perf [--large]`.
+"""Performance figures (issue: performance): throughput against N, the thesis's triaxial deck
+through `trubal run` beside the internal scene, cost of each effect, the per-Cycle overhead,
+and start-up time.  `python -m bench perf [--large]`.
 
 Scenes: the dense periodic assembly of the thesis (radii 10 and 15 in number ratio 2:1,
 kn = ks = 2e8, friction 0.3, compacted under servo to a mean stress of 1e5); 300 and 3,000
@@ -247,11 +248,49 @@ def startup():
     return out
 
 
+def deck_runs(scene_rows=(), rounds=2, warm=1000, steps=4000):
+    """What users run: the thesis's triaxial deck on the 3,000-sphere sample through
+    `trubal run` (restart, the deck's damping, servo, a history row every 50 cycles; the
+    workload of `bench peers`), on one and two threads, interleaved, best of ``rounds``; timed
+    as the difference of warm + steps and warm cycles, so start-up cancels.  Beside each, the
+    internal 3,000-sphere scene's figure from ``scene_rows``, so that a gap between the deck
+    and the kernels (two threads that do not help a deck, say) shows in this table."""
+    import numba
+    from . import peers
+    sav = peers.sample(3000)
+    most = numba.config.NUMBA_NUM_THREADS
+    counts = [1, 2] if most > 1 else [1]
+    for t in counts:
+        peers.prime_trubal(sav, t)
+    best = {}
+    for _ in range(rounds):
+        for t in counts:
+            r = peers.run_trubal(sav, warm, steps, t)
+            rate = steps * 3000 / r["seconds"]
+            best[t] = max(best.get(t, 0.0), rate)
+    scene = {r["threads"]: r["particle_steps_per_s"] for r in scene_rows if r["N"] == 3000}
+    rows = []
+    print(f"{'threads':>7s} {'deck p-steps/s':>15s} {'scene p-steps/s':>16s} {'deck/scene':>11s}")
+    for t in counts:
+        sc = scene.get(t)
+        rows.append({"threads": t, "deck_particle_steps_per_s": round(best[t]),
+                     "scene_particle_steps_per_s": sc,
+                     "deck_over_scene": round(best[t] / sc, 3) if sc else None})
+        print(f"{t:7d} {best[t]:15.0f} {sc or float('nan'):16.0f} "
+              f"{rows[-1]['deck_over_scene'] or float('nan'):11.3f}")
+    if len(counts) > 1:
+        print(f"  two threads / one on the deck: {best[2] / best[1]:.2f} "
+              f"(goal >= 1.8, issue 18)")
+    return rows
+
+
 def main(large=False):
     from .__main__ import _save
     print("== throughput (one and two threads)")
     rows, expo = throughput(large)
     _save("throughput.csv", rows)
+    print("== the thesis's triaxial deck through `trubal run` (3,000 spheres)")
+    _save("deck_runs.csv", deck_runs(rows))
     print("== cost of each effect alone (N = 3000)")
     _save("effects.csv", effect_costs())
     print("== per-Cycle overhead (N = 300)")
