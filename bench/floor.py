@@ -26,6 +26,8 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
+from trubal.engine.contact import pair_contact
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 # Work per listed pair and per touching contact (linear law, explicit normal dashpot off, as
@@ -185,6 +187,102 @@ def trubal_per_pair(threads=1):
     return rows
 
 
+@nb.njit(inline="always")
+def _add(force, i, j, fx, fy, fz):
+    force[j, 0] += fx
+    force[j, 1] += fy
+    force[j, 2] += fz
+    force[i, 0] -= fx
+    force[i, 1] -= fy
+    force[i, 2] -= fz
+
+
+@nb.njit(error_model="numpy", _nrt=False)
+def _one_at_a_time(pos, vel, angvel, radius, st, first, second, h, kl, mass, cp, lengths,
+                   shs, sr, dt, force):
+    """The law over a list of touching pairs, each contact summed into force at once."""
+    for p in range(np.uint64(0), np.uint64(first.shape[0])):
+        out = pair_contact(p, pos, vel, angvel, radius, st, first, second, h, kl, 0.0, 0,
+                           mass, cp, lengths, shs, sr, dt)
+        _add(force, first[p], second[p], out[1], out[2], out[3])
+    return force[0, 0]
+
+
+@nb.njit(error_model="numpy", _nrt=False)
+def _two_at_a_time(pos, vel, angvel, radius, st, first, second, h, kl, mass, cp, lengths,
+                   shs, sr, dt, force):
+    """The same, two contacts an iteration, both computed before either is summed: does the
+    core overlap two contacts when the code puts them side by side?"""
+    for q in range(np.uint64(0), np.uint64(first.shape[0] // 2)):
+        p = q * np.uint64(2)
+        a = pair_contact(p, pos, vel, angvel, radius, st, first, second, h, kl, 0.0, 0,
+                         mass, cp, lengths, shs, sr, dt)
+        b = pair_contact(p + np.uint64(1), pos, vel, angvel, radius, st, first, second, h, kl,
+                         0.0, 0, mass, cp, lengths, shs, sr, dt)
+        _add(force, first[p], second[p], a[1], a[2], a[3])
+        _add(force, first[p + 1], second[p + 1], b[1], b[2], b[3])
+    return force[0, 0]
+
+
+def pass_variants(name="3000"):
+    """ns per contact of the serial contact pass on the lean scene's list, on the list cut to
+    its touching pairs, and of the law one and two contacts per iteration (best of 5 x 200
+    calls, one thread)."""
+    import copy
+
+    from trubal.engine import laws
+    from trubal.engine.contact import contact_pass
+    from .performance import compacted, settled
+    base = compacted(3000)
+    sim = copy.deepcopy(base if name == "3000" else settled(base, 2))
+    sim.scene.contacts.valid = False
+    sim.set_damping(0.0, 0.0, 1, 1)
+    nb.set_num_threads(1)
+    try:
+        sim.cycle(300, {"S0": -1e5})
+    finally:
+        nb.set_num_threads(nb.config.NUMBA_NUM_THREADS)
+    sc = sim.scene
+    s, c, cell = sc.spheres, sc.contacts, sc.cell
+    kl = laws.kernel_laws(sc.materials.tables, None)
+    n = s.count
+    touch = c.normal_force != 0.0
+    touching = int(touch.sum())
+
+    def timed(call, reps=200):
+        call()
+        best = 1e9
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                call()
+            best = min(best, (time.perf_counter() - t0) / reps)
+        return best * 1e9 / touching
+
+    def whole(first, second, history):
+        h = history.copy()
+        force, moment, stress = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((3, 3))
+        counts = np.zeros(n, np.int64)
+        return lambda: contact_pass(s.position, s.velocity, s.angular_velocity, s.radius,
+                                    s.surface_type, first, second, h, kl, 0.0, 0, s.mass,
+                                    counts, counts, cell.lengths, cell.shear_step,
+                                    cell.strain_rate, 1e-3, force, moment, stress)
+
+    only = [np.ascontiguousarray(a[touch]) for a in (c.first, c.second, c.history)]
+    out = {"full list": timed(whole(c.first, c.second, c.history)),
+           "touching pairs only": timed(whole(*only))}
+    for step, law in ((1, _one_at_a_time), (2, _two_at_a_time)) * 2:
+        h = only[2].copy()
+        force = np.zeros((n, 3))
+        t = timed(lambda: law(s.position, s.velocity, s.angular_velocity,
+                                       s.radius, s.surface_type, only[0], only[1], h, kl,
+                                       s.mass, np.zeros(n, np.int64), cell.lengths,
+                                       cell.shear_step, cell.strain_rate, 1e-3, force))
+        key = f"law, {step} contact(s) an iteration"
+        out[key] = min(out.get(key, t), t)
+    return out
+
+
 def floor(ceil, listed_per_contact, level):
     """ns per contact of each resource alone, the listed pairs that do not touch included."""
     lp, ct = WORK["listed pair (every pair in the list, touching or not)"], \
@@ -226,6 +324,13 @@ def main():
                 continue
             print(f"  {k:28s} {v:6.1f} ns")
         print(f"  {'trubal (whole step)':28s} {r['ns_per_contact']:6.1f} ns")
+    out["pass_variants"] = {}
+    for name in ("3000", "24000"):
+        v = pass_variants(name)
+        out["pass_variants"][name] = v
+        print(f"== the contact pass, N = {name}, ns per contact (one thread)")
+        for k, t in v.items():
+            print(f"  {k:34s} {t:6.1f}")
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "floor.json").write_text(json.dumps(out, indent=1))
 
