@@ -109,6 +109,8 @@ def _register():
     main.add_command(sweep_command, "sweep")
     from .critical import critical_command
     main.add_command(critical_command, "critical")
+    from .rheology import rheology_command
+    main.add_command(rheology_command, "rheology")
 
 
 _register()

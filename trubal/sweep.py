@@ -71,6 +71,7 @@ class SweepSpec:
     seeds: list = field(default_factory=list)
     history: str = ""
     history_every: int = 50
+    summary: str = "triaxial"      # which figures each run yields: SUMMARIES
 
     def runs(self) -> list[dict]:
         names = list(self.parameters)
@@ -114,8 +115,13 @@ def load_spec(path, overrides: dict | None = None) -> SweepSpec:
         else:
             params[k] = v
     history = sw.get("history") or Path(decks[-1]).stem
+    summary = sw.get("summary", "triaxial")
+    if summary not in SUMMARIES:
+        raise SweepError(f"{path}: summary = {summary!r} is not one of "
+                         f"{', '.join(repr(k) for k in SUMMARIES)}",
+                         "triaxial: peak and residual deviator; shear: steady mu and phi")
     spec = SweepSpec(sw.get("name", path.stem), decks, params, seeds, history,
-                     int(sw.get("history_every", 50)))
+                     int(sw.get("history_every", 50)), summary)
     from .language.parameters import check_decks
     probe = {k: "0" for k in params} | ({"SEED": "0"} if seeds else {})
     try:
@@ -132,7 +138,7 @@ def run_name(values: dict) -> str:
 # ----- one run (executes on a worker) ---------------------------------------------------
 
 def run_one(run_dir: str, decks: list, values: dict, history: str, history_every: int,
-            threads: int | None = None) -> dict:
+            threads: int | None = None, summary: str = "triaxial") -> dict:
     """One run of the matrix; ``threads``: numba threads for it (the local cluster gives each
     worker its share of the cores, so that workers' parallel kernels do not fight over them;
     results do not depend on the thread count)."""
@@ -161,7 +167,9 @@ def run_one(run_dir: str, decks: list, values: dict, history: str, history_every
         name = "failed.json"
     else:
         hist = os.path.join(run_dir, f"{history}.history.csv")
-        result = {"status": "done", "wall_s": wall, **summarize_run(hist)}
+        figures = summarize_run(hist) if summary == "triaxial" else \
+            summarize_shear(hist, os.path.join(run_dir, SHEARED))
+        result = {"status": "done", "wall_s": wall, **figures}
         name = "result.json"
     result["parameters"] = values
     with open(os.path.join(run_dir, name), "w") as fh:
@@ -216,6 +224,60 @@ def summarize_run(history_path: str) -> dict:
         "coordination_end": float(h["coordination"][-1]),
         "settled": settled,
     }
+
+
+SHEARED = "sheared.sav"          # the snapshot a steady-shear deck leaves at its end
+SHEAR_WINDOW = 0.25              # the last quarter of the shear strain
+SHEAR_MIN_STRAIN = 0.5           # a run sheared less than this has not settled
+SETTLE_MU = 0.05                 # the window's halves' mean mu differ by < 5% of its mean
+SETTLE_PHI = 0.002               # ... and their mean solid fraction by less than this
+
+
+def summarize_shear(history_path: str, snapshot_path: str) -> dict:
+    """Figures of one steady simple-shear run at an imposed normal stress
+    (inputs/studies/shear.dat): over the last SHEAR_WINDOW of the shear strain, the
+    friction coefficient mu = |s12| / -s22, the solid fraction phi and the normal stress p;
+    with the shear rate gdot = 2 ed12, the viscosity, the mean diameter d and the solid
+    density rho read from the snapshot at the end, the viscous number J = eta gdot / p, the
+    inertial number I = gdot d sqrt(rho / p) and the Stokes number rho d^2 gdot / eta.  A run
+    has settled when it has sheared at least SHEAR_MIN_STRAIN and the two halves of the
+    window agree in mu and phi (SETTLE_MU, SETTLE_PHI)."""
+    from .engine.simulation import Simulation
+    from .history import read
+    h = read(history_path)
+    if h["cycle"].size == 0:
+        return {}
+    sim = Simulation.from_snapshot(snapshot_path)[0]
+    sc = sim.scene
+    gdot = 2.0 * abs(float(sc.cell.strain_rate[3]))
+    eta = float(sc.lubrication.viscosity)
+    r, m = sc.spheres.radius, sc.spheres.mass
+    d = 2.0 * float(r.mean())
+    rho = float(m.sum()) / float(np.sum(4.0 / 3.0 * np.pi * r ** 3))
+    gamma = gdot * (h["time"] - h["time"][0])
+    end = float(gamma[-1])
+    window = gamma >= end * (1.0 - SHEAR_WINDOW)
+    mu_all = np.abs(h["s12"]) / np.where(h["s22"] < 0, -h["s22"], np.nan)
+    mu, phi, p = mu_all[window], 1.0 - h["porosity"][window], -h["s22"][window]
+    half = mu.size // 2
+    settled = bool(end >= SHEAR_MIN_STRAIN and half >= 2)
+    if settled:
+        settled = bool(abs(mu[:half].mean() - mu[half:].mean()) < SETTLE_MU * mu.mean()
+                       and abs(phi[:half].mean() - phi[half:].mean()) < SETTLE_PHI)
+    pressure = float(p.mean())
+    ok = pressure > 0
+    return {
+        "mu": float(mu.mean()), "mu_window_std": float(mu.std()), "phi": float(phi.mean()),
+        "pressure": pressure, "shear_rate": gdot, "viscosity": eta,
+        "J": eta * gdot / pressure if ok else float("nan"),
+        "I": gdot * d * math.sqrt(rho / pressure) if ok else float("nan"),
+        "stokes": rho * d * d * gdot / eta if eta > 0 else float("inf"),
+        "shear_strain_end": end, "mean_diameter": d, "density": rho,
+        "coordination_end": float(h["coordination"][-1]), "settled": settled,
+    }
+
+
+SUMMARIES = ("triaxial", "shear")
 
 
 # ----- the matrix -----------------------------------------------------------------------
@@ -300,7 +362,8 @@ def run_sweep(spec: SweepSpec, output_dir, scheduler=None, workers=None, progres
                 threads = None if scheduler else max(1, (os.cpu_count() or 1)
                                                      // (workers or os.cpu_count() or 1))
                 futures = {client.submit(run_one, str(d), spec.decks, values, spec.history,
-                                         spec.history_every, threads, pure=False): values
+                                         spec.history_every, threads, spec.summary,
+                                         pure=False): values
                            for values, d in pending}
                 if progress:
                     progress(counts, len(futures), skipped)
@@ -371,16 +434,20 @@ SUMMARY_FIELDS = ["status", "peak_deviator", "axial_strain_at_peak", "residual_d
                   "residual_mean_stress", "friction_angle_residual_deg", "final_axial_strain",
                   "final_volumetric_strain", "porosity_end", "void_ratio_end",
                   "coordination_start", "coordination_end", "settled", "wall_s", "message"]
+SHEAR_FIELDS = ["status", "mu", "mu_window_std", "phi", "pressure", "shear_rate", "viscosity",
+                "J", "I", "stokes", "shear_strain_end", "mean_diameter", "density",
+                "coordination_end", "settled", "wall_s", "message"]
 
 
 def _write_tables(spec, base, results):
     names = list(spec.parameters) + (["SEED"] if spec.seeds else [])
+    fields = SUMMARY_FIELDS if spec.summary == "triaxial" else SHEAR_FIELDS
     with open(base / "summary.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(names + SUMMARY_FIELDS)
+        w.writerow(names + fields)
         for r in results:
             w.writerow([r["parameters"].get(n, "") for n in names]
-                       + [r.get(f, "") for f in SUMMARY_FIELDS])
+                       + [r.get(f, "") for f in fields])
     if not spec.seeds:
         return
     point_names = list(spec.parameters)
@@ -389,7 +456,8 @@ def _write_tables(spec, base, results):
         key = tuple(r["parameters"].get(n) for n in point_names)
         groups.setdefault(key, []).append(r)
     numeric = ["peak_deviator", "axial_strain_at_peak", "residual_deviator", "porosity_end",
-               "void_ratio_end", "coordination_end"]
+               "void_ratio_end", "coordination_end"] if spec.summary == "triaxial" else \
+        ["mu", "phi", "J", "I", "coordination_end"]
     with open(base / "ensemble.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(point_names + ["runs"] + [f"{f}_{s}" for f in numeric for s in ("mean", "std")])

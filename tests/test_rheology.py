@@ -1,0 +1,144 @@
+"""The viscous-number map: Boyer et al.'s form, the fit of its constants, the steady-shear
+summary of a run, and a tiny sweep (two viscous numbers, one seed, a few hundred cycles)
+through `trubal sweep` and `trubal rheology`."""
+import csv
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from helpers import small_deck
+from trubal.rheology import (BOYER_2011, boyer_mu, boyer_phi, departure, dry_reference, fit,
+                             points, rheology_command)
+
+
+def test_boyer_form_limits():
+    b = BOYER_2011
+    # quasi-static: mu -> mu1, phi -> phi_m
+    assert boyer_mu(1e-14, **b) == pytest.approx(b["mu1"], abs=1e-6)
+    assert boyer_phi(0.0, b["phi_m"]) == b["phi_m"]
+    # at J = J0 the middle term is half its range
+    j0 = b["J0"]
+    expected = b["mu1"] + 0.5 * (b["mu2"] - b["mu1"]) + j0 + 2.5 * b["phi_m"] * math.sqrt(j0)
+    assert boyer_mu(j0, **b) == pytest.approx(expected, rel=1e-12)
+    # phi falls and mu rises with J
+    J = np.logspace(-6, -1, 20)
+    assert np.all(np.diff(boyer_phi(J, b["phi_m"])) < 0)
+    assert np.all(np.diff(boyer_mu(J, **b)) > 0)
+
+
+def _rows(constants, seeds=3, noise=0.004, dry=True, rng=None):
+    """Synthetic sweep rows drawn from the form with known constants and seed noise."""
+    rng = rng or np.random.default_rng(7)
+    rows = []
+    Js = list(np.logspace(-5, -1, 9)) + ([0.0] if dry else [])
+    for k, J in enumerate(Js):
+        for seed in range(1, seeds + 1):
+            if J > 0:
+                mu = boyer_mu(J, **constants)
+                phi = boyer_phi(J, constants["phi_m"])
+            else:
+                mu, phi = constants["mu1"], constants["phi_m"]
+            rows.append({"VIS": str(k), "SEED": str(seed), "status": "done",
+                         "settled": "True", "J": repr(float(J)),
+                         "mu": repr(float(mu + rng.normal(0, noise))),
+                         "phi": repr(float(phi + rng.normal(0, noise / 4))),
+                         "I": "1e-4", "stokes": "0.01"})
+    return rows
+
+
+def test_fit_recovers_the_constants_it_was_drawn_from():
+    truth = {"mu1": 0.28, "mu2": 0.62, "J0": 0.002, "phi_m": 0.61}
+    pts = points(_rows(truth))
+    assert len(pts) == 10 and all(p["runs"] == 3 for p in pts)
+    f = fit(pts)
+    assert f is not None and f["points"] == 9
+    for k, v in truth.items():
+        got, err = f["parameters"][k]
+        assert err > 0
+        assert abs(got - v) < 4 * err + 1e-9, (k, got, err, v)
+    # the reduced chi2 of noise drawn at the weights' own scale is of order one
+    assert 0.2 < f["reduced_chi2"] < 5
+
+
+def test_dry_reference_and_where_the_fluid_starts_to_matter():
+    truth = {"mu1": 0.3, "mu2": 0.7, "J0": 0.005, "phi_m": 0.6}
+    pts = points(_rows(truth, noise=0.002))
+    dry = dry_reference(pts)
+    assert dry["mu"] == pytest.approx(0.3, abs=0.004) and dry["runs"] == 1
+    j = departure(pts, dry)
+    # the form's rise passes the scatter (about 0.002) where (mu2 - mu1) J / J0 + 2.5 phi_m
+    # sqrt(J) first exceeds it: between 1e-6 and 1e-4 on this grid's points
+    assert j is not None and 1e-6 < j < 1e-3
+    # without seeds' scatter there is nothing to compare with
+    assert departure(points(_rows(truth, seeds=1)), dry_reference(points(_rows(truth,
+                                                                               seeds=1)))) \
+        is None
+
+
+def test_unsettled_runs_count_only_when_asked():
+    rows = _rows(BOYER_2011, seeds=1)
+    rows[0]["settled"] = "False"
+    assert len(points(rows)) == len(points(rows, settled_only=False)) - 1
+
+
+COMPACTION = small_deck(compaction=900) + "c 300 s0=-1e5\nsave compacted.sav\n"
+
+
+def test_tiny_steady_shear_sweep_and_the_map(tmp_path):
+    """Two viscous numbers (dry and wet), one seed, 3,000 cycles of 35 spheres: the protocol runs through the
+    sweep, the summary gives J = eta gdot / p from what the run did, and the map is drawn."""
+    from trubal.sweep import load_spec, run_sweep
+    import trubal
+    from pathlib import Path
+    shear = Path(trubal.__file__).resolve().parent.parent / "inputs" / "studies" / "shear.dat"
+    (tmp_path / "compaction.dat").write_text(COMPACTION)
+    (tmp_path / "shear.dat").write_text(shear.read_text())
+    (tmp_path / "spec.toml").write_text(
+        '[sweep]\nname = "tiny"\ndecks = ["compaction.dat", "shear.dat"]\n'
+        'history = "shear"\nsummary = "shear"\n\n'
+        '[parameters]\nRATE = [1e-3]\nP = [-1e5]\nVIS = [0, 50]\nCYCLES = [3000]\n')
+    spec = load_spec(tmp_path / "spec.toml")
+    results, _ = run_sweep(spec, tmp_path / "out", workers=1)
+    assert [r["status"] for r in results] == ["done", "done"], results
+    dry, wet = results
+    for r in results:
+        assert r["shear_rate"] == pytest.approx(2e-3)
+        # (35 loose spheres: the servo, at its rate limit, is still pressing toward 1e5)
+        assert 3e4 < r["pressure"] < 1.1e5
+        assert 0.0 < r["mu"] < 1.5 and 0.3 < r["phi"] < 0.75
+        assert r["settled"] is False                           # 3000 cycles of 35 spheres is no steady state
+    assert dry["J"] == 0.0 and math.isinf(dry["stokes"])
+    assert wet["viscosity"] == 50.0
+    assert wet["J"] == pytest.approx(50.0 * 2e-3 / wet["pressure"], rel=1e-12)
+    assert wet["stokes"] == pytest.approx(
+        wet["density"] * wet["mean_diameter"] ** 2 * 2e-3 / 50.0, rel=1e-12)
+    summary = tmp_path / "out" / "tiny" / "summary.csv"
+    with open(summary) as fh:
+        header = next(csv.reader(fh))
+    assert {"J", "mu", "phi", "I", "stokes", "settled"} <= set(header)
+    out = tmp_path / "map.png"
+    res = CliRunner().invoke(rheology_command, [str(summary), "-o", str(out),
+                                                "--include-unsettled", "--mark", "1e-7:thesis"])
+    assert res.exit_code == 0, res.output
+    assert "2 finished runs in 2 points" in res.output and out.stat().st_size > 10_000
+    assert "nothing was fitted" in res.output
+    res = CliRunner().invoke(rheology_command, [str(summary), "-o", str(out)])
+    assert res.exit_code == 0 and "0 settled runs" in res.output
+
+
+def test_rheology_refuses_a_summary_that_is_not_a_shear_sweep(tmp_path):
+    p = tmp_path / "summary.csv"
+    p.write_text("P,status,peak_deviator,settled\n-1e5,done,1.0,True\n")
+    res = CliRunner().invoke(rheology_command, [str(p)])
+    assert res.exit_code != 0 and "not a steady-shear summary" in res.output
+
+
+def test_a_spec_with_an_unknown_summary_is_refused(tmp_path):
+    from trubal.sweep import SweepError, load_spec
+    (tmp_path / "d.dat").write_text("c $N\n")
+    (tmp_path / "spec.toml").write_text('[sweep]\ndecks = ["d.dat"]\nsummary = "shea"\n'
+                                        '[parameters]\nN = [1]\n')
+    with pytest.raises(SweepError, match="'shea' is not one of"):
+        load_spec(tmp_path / "spec.toml")
