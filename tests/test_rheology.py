@@ -142,3 +142,11 @@ def test_a_spec_with_an_unknown_summary_is_refused(tmp_path):
                                         '[parameters]\nN = [1]\n')
     with pytest.raises(SweepError, match="'shea' is not one of"):
         load_spec(tmp_path / "spec.toml")
+
+
+def test_a_shear_run_without_its_snapshot_fails_with_a_message(tmp_path):
+    from trubal.sweep import run_one
+    (tmp_path / "d.dat").write_text(small_deck(compaction=10))
+    res = run_one(str(tmp_path / "run"), [str(tmp_path / "d.dat")], {}, "d", 50,
+                  summary="shear")
+    assert res["status"] == "failed" and "save sheared.sav" in res["message"]

@@ -160,6 +160,11 @@ def run_one(run_dir: str, decks: list, values: dict, history: str, history_every
     wall = time.perf_counter() - t0
     with open(os.path.join(run_dir, "run.log"), "w") as fh:
         fh.write(log.getvalue())
+    if not code and summary == "shear" and not os.path.exists(os.path.join(run_dir, SHEARED)):
+        log.write(f"error: the decks left no {SHEARED}: a steady-shear run ends with "
+                  f"`save {SHEARED}` (as inputs/studies/shear.dat does), whose snapshot gives "
+                  f"the shear rate, viscosity, diameter and density of its summary\n")
+        code = 2
     if code:
         lines = [ln for ln in log.getvalue().splitlines() if "error" in ln]
         result = {"status": "failed", "exit_code": code, "wall_s": wall,
