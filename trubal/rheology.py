@@ -226,9 +226,15 @@ def _command():
         if dry:
             click.echo(f"dry: mu {dry['mu']:.4f}, phi {dry['phi']:.4f} ({dry['runs']} point(s))")
             j = departure(pts, dry)
-            click.echo("mu departs from the dry value by more than the seed scatter from J = "
-                       f"{j:.3g}" if j is not None else
-                       "mu stays within the seed scatter of the dry value at every J")
+            scatter = any(math.isfinite(p["mu_std"]) for p in pts)
+            if j is not None:
+                click.echo("mu departs from the dry value by more than the seed scatter from "
+                           f"J = {j:.3g}")
+            elif scatter:
+                click.echo("mu stays within the seed scatter of the dry value at every J")
+            else:
+                click.echo("one seed a point: no seed scatter to tell a departure from the "
+                           "dry value by (run more seeds)")
         if fitted:
             for k, (v, e) in fitted["parameters"].items():
                 click.echo(f"  {k:6s} {v:10.4g} +- {e:.2g}   (Boyer et al.: {BOYER_2011[k]:g})")
