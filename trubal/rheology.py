@@ -18,10 +18,11 @@ both curves at once, each point weighted by its seed scatter) and draws the map.
 """
 from __future__ import annotations
 
-import csv
 import math
 
 import numpy as np
+
+from .critical import load      # a sweep's summary.csv as rows
 
 BOYER_2011 = {"mu1": 0.32, "mu2": 0.7, "J0": 0.005, "phi_m": 0.585}
 PARAMETERS = ("mu1", "mu2", "J0", "phi_m")
@@ -36,11 +37,6 @@ def boyer_mu(J, mu1, mu2, J0, phi_m):
 def boyer_phi(J, phi_m):
     """Boyer et al.'s solid fraction at viscous number J (J >= 0)."""
     return phi_m / (1.0 + np.sqrt(np.asarray(J, float)))
-
-
-def load(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 def _float(row, key):
@@ -92,13 +88,13 @@ def fit(pts, start=None):
     mu = np.array([p["mu"] for p in wet])
     phi = np.array([p["phi"] for p in wet])
 
-    def scatter(name, values):
+    def scatter(name):
         s = np.array([p[name + "_std"] for p in wet])
         good = np.isfinite(s) & (s > 0)
         fill = s[good].mean() if good.any() else 1.0
         return np.where(good, s, fill)
 
-    smu, sphi = scatter("mu", mu), scatter("phi", phi)
+    smu, sphi = scatter("mu"), scatter("phi")
     x0 = [(start or BOYER_2011)[k] for k in PARAMETERS]
 
     def residuals(x):

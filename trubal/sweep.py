@@ -256,9 +256,7 @@ def summarize_shear(history_path: str, snapshot_path: str) -> dict:
     sc = sim.scene
     gdot = 2.0 * abs(float(sc.cell.strain_rate[3]))
     eta = float(sc.lubrication.viscosity)
-    r, m = sc.spheres.radius, sc.spheres.mass
-    d = 2.0 * float(r.mean())
-    rho = float(m.sum()) / float(np.sum(4.0 / 3.0 * np.pi * r ** 3))
+    _, _, d, rho, _ = sim.inertial_number()       # (its mean diameter and solid density)
     gamma = gdot * (h["time"] - h["time"][0])
     end = float(gamma[-1])
     window = gamma >= end * (1.0 - SHEAR_WINDOW)
@@ -280,9 +278,6 @@ def summarize_shear(history_path: str, snapshot_path: str) -> dict:
         "shear_strain_end": end, "mean_diameter": d, "density": rho,
         "coordination_end": float(h["coordination"][-1]), "settled": settled,
     }
-
-
-SUMMARIES = ("triaxial", "shear")
 
 
 # ----- the matrix -----------------------------------------------------------------------
@@ -442,11 +437,18 @@ SUMMARY_FIELDS = ["status", "peak_deviator", "axial_strain_at_peak", "residual_d
 SHEAR_FIELDS = ["status", "mu", "mu_window_std", "phi", "pressure", "shear_rate", "viscosity",
                 "J", "I", "stokes", "shear_strain_end", "mean_diameter", "density",
                 "coordination_end", "settled", "wall_s", "message"]
+# each kind of summary a spec may ask for: its summary.csv columns, and the figures averaged
+# over the seeds in ensemble.csv
+SUMMARIES = {
+    "triaxial": (SUMMARY_FIELDS, ["peak_deviator", "axial_strain_at_peak", "residual_deviator",
+                                  "porosity_end", "void_ratio_end", "coordination_end"]),
+    "shear": (SHEAR_FIELDS, ["mu", "phi", "J", "I", "coordination_end"]),
+}
 
 
 def _write_tables(spec, base, results):
     names = list(spec.parameters) + (["SEED"] if spec.seeds else [])
-    fields = SUMMARY_FIELDS if spec.summary == "triaxial" else SHEAR_FIELDS
+    fields, numeric = SUMMARIES[spec.summary]
     with open(base / "summary.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(names + fields)
@@ -460,9 +462,6 @@ def _write_tables(spec, base, results):
     for r in results:
         key = tuple(r["parameters"].get(n) for n in point_names)
         groups.setdefault(key, []).append(r)
-    numeric = ["peak_deviator", "axial_strain_at_peak", "residual_deviator", "porosity_end",
-               "void_ratio_end", "coordination_end"] if spec.summary == "triaxial" else \
-        ["mu", "phi", "J", "I", "coordination_end"]
     with open(base / "ensemble.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(point_names + ["runs"] + [f"{f}_{s}" for f in numeric for s in ("mean", "std")])
