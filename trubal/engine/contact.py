@@ -15,10 +15,14 @@ count_next).
 import numba as nb
 import numpy as np
 
-from .laws import ContactLaws, clear_pair, pair_law, touching_before
+from .lanes import WIDTH, lane, make4, sqrt, zero_like
+from .laws import (NORMAL, SHEAR, SLIDING, T_FRICTION, T_NORMAL_STIFFNESS, T_SHEAR_STIFFNESS,
+                   ContactLaws, clear_pair, in_lanes, pair_law, spring_and_dashpot_forces,
+                   touching_before)
 from .laws.dashpots import IMPLICIT, implicit_share
 from .laws.kinematics import centre_velocity, contact_point_velocity
-from .periodic import branch_vector
+from .laws.linear import spring_normal_force
+from .periodic import branch_vector, minimum_image
 
 
 # error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
@@ -98,74 +102,112 @@ def _reduce_stress(chunk_sums, stress_sum):
         stress_sum[1, 2] += chunk_sums[c, 5]
 
 
-@nb.njit(cache=True, error_model="numpy", _nrt=False)
-def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second, history,
-          laws, beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-          strain_rate, dt, force, moment, chunk_sums, cross_slot, cross):
-    """The serial pass over pairs p_lo..p_hi (whole rows of the list).  A pair whose second
-    sphere lies at or beyond ``hi`` belongs to another thread's block: its contact was computed
-    beforehand into row cross_slot[p] of ``cross`` (contact_pass_blocks), and its second
-    sphere got its share there; here it only joins its row's sums.  The stress of each CHUNK of
-    first spheres goes to chunk_sums[chunk].
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def four_contacts(p, pos, vel, angvel, radius, surface_type, first, second, history, tables,
+                  beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
+    """pair_contact for listed pairs p..p+3 at once, in lanes.Vec4 lanes, for the laws that
+    run in lanes (laws.in_lanes: the linear springs and the dashpots).  Writes no history:
+    returns (apart, slid, force on j (3), moment on j (3), moment on i (3), branch vector (3),
+    overlap, ri, rj, normal force, shear force to carry (3)); a lane that is apart holds
+    garbage."""
+    p1, p2, p3 = p + np.uint64(1), p + np.uint64(2), p + np.uint64(3)
+    i0, i1 = np.uint64(first[p]), np.uint64(first[p1])
+    i2, i3 = np.uint64(first[p2]), np.uint64(first[p3])
+    j0, j1 = np.uint64(second[p]), np.uint64(second[p1])
+    j2, j3 = np.uint64(second[p2]), np.uint64(second[p3])
+    dx, dy, dz = minimum_image(
+        make4(pos[j0, 0] - pos[i0, 0], pos[j1, 0] - pos[i1, 0], pos[j2, 0] - pos[i2, 0],
+              pos[j3, 0] - pos[i3, 0]),
+        make4(pos[j0, 1] - pos[i0, 1], pos[j1, 1] - pos[i1, 1], pos[j2, 1] - pos[i2, 1],
+              pos[j3, 1] - pos[i3, 1]),
+        make4(pos[j0, 2] - pos[i0, 2], pos[j1, 2] - pos[i1, 2], pos[j2, 2] - pos[i2, 2],
+              pos[j3, 2] - pos[i3, 2]),
+        lengths[0], lengths[1], lengths[2], shear_step)
+    ri = make4(radius[i0], radius[i1], radius[i2], radius[i3])
+    rj = make4(radius[j0], radius[j1], radius[j2], radius[j3])
+    d2 = dx * dx + dy * dy + dz * dz
+    reach = ri + rj
+    apart = d2 >= reach * reach
+    dist = sqrt(d2)
+    inv = 1.0 / dist
+    nx, ny, nz = dx * inv, dy * inv, dz * inv
+    overlap = reach - dist
+    wix = make4(angvel[i0, 0], angvel[i1, 0], angvel[i2, 0], angvel[i3, 0])
+    wiy = make4(angvel[i0, 1], angvel[i1, 1], angvel[i2, 1], angvel[i3, 1])
+    wiz = make4(angvel[i0, 2], angvel[i1, 2], angvel[i2, 2], angvel[i3, 2])
+    wjx = make4(angvel[j0, 0], angvel[j1, 0], angvel[j2, 0], angvel[j3, 0])
+    wjy = make4(angvel[j0, 1], angvel[j1, 1], angvel[j2, 1], angvel[j3, 1])
+    wjz = make4(angvel[j0, 2], angvel[j1, 2], angvel[j2, 2], angvel[j3, 2])
+    vx, vy, vz = centre_velocity(
+        make4(vel[i0, 0], vel[i1, 0], vel[i2, 0], vel[i3, 0]),
+        make4(vel[i0, 1], vel[i1, 1], vel[i2, 1], vel[i3, 1]),
+        make4(vel[i0, 2], vel[i1, 2], vel[i2, 2], vel[i3, 2]),
+        make4(vel[j0, 0], vel[j1, 0], vel[j2, 0], vel[j3, 0]),
+        make4(vel[j0, 1], vel[j1, 1], vel[j2, 1], vel[j3, 1]),
+        make4(vel[j0, 2], vel[j1, 2], vel[j2, 2], vel[j3, 2]),
+        dx, dy, dz, strain_rate[0], strain_rate[1], strain_rate[2], 2.0 * strain_rate[3])
+    vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri, rj,
+                                        nx, ny, nz)
+    share = zero_like(dx)
+    if beta > 0.0 and dashpot_mode == IMPLICIT:
+        share = make4(implicit_share(count_prev[i0], count_prev[j0], mass[i0], mass[j0], dt),
+                      implicit_share(count_prev[i1], count_prev[j1], mass[i1], mass[j1], dt),
+                      implicit_share(count_prev[i2], count_prev[j2], mass[i2], mass[j2], dt),
+                      implicit_share(count_prev[i3], count_prev[j3], mass[i3], mass[j3], dt))
+    t0, u0 = surface_type[i0], surface_type[j0]
+    t1, u1 = surface_type[i1], surface_type[j1]
+    t2, u2 = surface_type[i2], surface_type[j2]
+    t3, u3 = surface_type[i3], surface_type[j3]
+    kn = make4(tables[T_NORMAL_STIFFNESS, t0, u0], tables[T_NORMAL_STIFFNESS, t1, u1],
+               tables[T_NORMAL_STIFFNESS, t2, u2], tables[T_NORMAL_STIFFNESS, t3, u3])
+    ks = make4(tables[T_SHEAR_STIFFNESS, t0, u0], tables[T_SHEAR_STIFFNESS, t1, u1],
+               tables[T_SHEAR_STIFFNESS, t2, u2], tables[T_SHEAR_STIFFNESS, t3, u3])
+    mu = make4(tables[T_FRICTION, t0, u0], tables[T_FRICTION, t1, u1],
+               tables[T_FRICTION, t2, u2], tables[T_FRICTION, t3, u3])
+    fn = spring_normal_force(kn, overlap)
+    slid, fx, fy, fz, cx, cy, cz, sx, sy, sz = spring_and_dashpot_forces(
+        kn, ks, mu, fn, nx, ny, nz, vx, vy, vz,
+        make4(history[p, SHEAR], history[p1, SHEAR], history[p2, SHEAR], history[p3, SHEAR]),
+        make4(history[p, SHEAR + 1], history[p1, SHEAR + 1], history[p2, SHEAR + 1],
+              history[p3, SHEAR + 1]),
+        make4(history[p, SHEAR + 2], history[p1, SHEAR + 2], history[p2, SHEAR + 2],
+              history[p3, SHEAR + 2]),
+        make4(history[p, NORMAL], history[p1, NORMAL], history[p2, NORMAL], history[p3, NORMAL]),
+        beta, dashpot_mode, share, dt)
+    return (apart, slid, fx, fy, fz, -rj * cx, -rj * cy, -rj * cz, -ri * cx, -ri * cy,
+            -ri * cz, dx, dy, dz, overlap, ri, rj, fn, sx, sy, sz)
 
-    Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
-    counting = beta > 0.0 and dashpot_mode == IMPLICIT
-    n_contacts = 0
-    n_sliding = 0
-    worst = 0.0
-    # the list runs sphere by sphere (first is sorted): sphere i's sums stay in registers until
-    # its pairs end, instead of a store and a reload per pair; unsigned indices spare numba's
-    # negative-index test (together about 5% of the pass)
-    cur = -1
-    fix = fiy = fiz = mix = miy = miz = 0.0
-    # the stress is summed per CHUNK of first spheres, and the chunks' sums in chunk order
-    # afterwards, so that the blocks of several threads give the serial pass's bits
-    chunk = -1
-    s00 = s11 = s22 = s01 = s02 = s12 = 0.0
-    # (p unsigned too: a range from a variable start would keep numba's negative-index test
-    # on every array read with p, 6% of the pass)
-    for p in range(np.uint64(p_lo), np.uint64(p_hi)):
-        if first[p] != cur:
-            if cur >= 0:
-                _add_row(force, moment, cur, fix, fiy, fiz, mix, miy, miz)
-                fix = fiy = fiz = mix = miy = miz = 0.0
-            cur = first[p]
-            if cur // CHUNK != chunk:
-                if chunk >= 0:
-                    _keep_stress(chunk_sums, chunk, s00, s11, s22, s01, s02, s12)
-                chunk = cur // CHUNK
-                s00 = s11 = s22 = s01 = s02 = s12 = 0.0
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _join(run, p, state, own, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz, dx, dy, dz, r,
+          first, second, counting, count_next, force, moment, chunk_sums):
+    """The serial pass's bookkeeping of listed pair p in list order, whoever computed it
+    (state 0: apart): its first sphere's row sums and its chunk's stress in ``run`` (returned
+    updated), its second sphere's force and moment when ``own``, the counts."""
+    (cur, chunk, fix, fiy, fiz, mix, miy, miz, s00, s11, s22, s01, s02, s12, n_contacts,
+     n_sliding, worst) = run
+    if first[p] != cur:
+        if cur >= 0:
+            _add_row(force, moment, cur, fix, fiy, fiz, mix, miy, miz)
+            fix = fiy = fiz = mix = miy = miz = 0.0
+        cur = first[p]
+        if cur // CHUNK != chunk:
+            if chunk >= 0:
+                _keep_stress(chunk_sums, chunk, s00, s11, s22, s01, s02, s12)
+            chunk = cur // CHUNK
+            s00 = s11 = s22 = s01 = s02 = s12 = 0.0
+    if state != 0:
+        n_contacts += 1
+        if state == 2:
+            n_sliding += 1
+        if r > worst:
+            worst = r
         i = np.uint64(first[p])
-        j = np.uint64(second[p])
-        if second[p] >= hi:
-            # a pair reaching into another block, computed before this pass
-            q = np.uint64(cross_slot[p])
-            if cross[q, X_STATE] == 0.0:
-                continue
-            fx, fy, fz = cross[q, 0], cross[q, 1], cross[q, 2]
-            m_ix, m_iy, m_iz = cross[q, X_MI], cross[q, X_MI + 1], cross[q, X_MI + 2]
-            dx, dy, dz = cross[q, X_D], cross[q, X_D + 1], cross[q, X_D + 2]
-            n_contacts += 1
-            if cross[q, X_STATE] == 2.0:
-                n_sliding += 1
-            if cross[q, X_RATIO] > worst:
-                worst = cross[q, X_RATIO]
+        if counting:
+            count_next[i] += 1
+        if own:
+            j = np.uint64(second[p])
             if counting:
-                count_next[i] += 1
-        else:
-            (state, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz, dx, dy, dz,
-             r) = pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
-                               history, laws, beta, dashpot_mode, mass, count_prev, lengths,
-                               shear_step, strain_rate, dt)
-            if state == 0:
-                continue
-            n_contacts += 1
-            if state == 2:
-                n_sliding += 1
-            if r > worst:
-                worst = r
-            if counting:
-                count_next[i] += 1
                 count_next[j] += 1
             force[j, 0] += fx
             force[j, 1] += fy
@@ -186,6 +228,95 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         s01 += fx * dy + fy * dx
         s02 += fx * dz + fz * dx
         s12 += fy * dz + fz * dy
+    return (cur, chunk, fix, fiy, fiz, mix, miy, miz, s00, s11, s22, s01, s02, s12, n_contacts,
+            n_sliding, worst)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _join_cross(run, p, first, second, counting, count_next, force, moment, chunk_sums,
+                cross_slot, cross):
+    """_join for a pair reaching into another block: computed before this pass, read from
+    its row of the buffer."""
+    q = np.uint64(cross_slot[p])
+    return _join(run, p, int(cross[q, X_STATE]), False, cross[q, 0], cross[q, 1], cross[q, 2],
+                 0.0, 0.0, 0.0, cross[q, X_MI], cross[q, X_MI + 1], cross[q, X_MI + 2],
+                 cross[q, X_D], cross[q, X_D + 1], cross[q, X_D + 2], cross[q, X_RATIO], first,
+                 second, counting, count_next, force, moment, chunk_sums)
+
+
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second, history,
+          laws, beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+          strain_rate, dt, force, moment, chunk_sums, cross_slot, cross):
+    """The serial pass over pairs p_lo..p_hi (whole rows of the list).  A pair whose second
+    sphere lies at or beyond ``hi`` belongs to another thread's block: its contact was computed
+    beforehand into row cross_slot[p] of ``cross`` (contact_pass_blocks), and its second
+    sphere got its share there; here it only joins its row's sums.  The stress of each CHUNK of
+    first spheres goes to chunk_sums[chunk].
+
+    Where the laws run in lanes (laws.in_lanes), the pairs are computed four at a time
+    (four_contacts) and then joined one by one in list order, so the sums are the same.
+
+    Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
+    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    # the list runs sphere by sphere (first is sorted): sphere i's sums stay in registers until
+    # its pairs end (``run``: the row's sphere and chunk, its force and moment sums, the
+    # chunk's stress, the counts), instead of a store and a reload per pair; the stress is
+    # summed per CHUNK of first spheres, and the chunks' sums in chunk order afterwards, so that
+    # the blocks of several threads give the serial pass's bits.  Unsigned indices spare numba's
+    # negative-index test (a range from a variable start keeps it on every array read).
+    run = (-1, -1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0)
+    p = np.uint64(p_lo)
+    end = np.uint64(p_hi)
+    lanes = in_lanes(laws)
+    tables = laws[0]
+    # (one loop, so that each pass is inlined once: numba's inliner trips over a second copy)
+    while p < end:
+        if lanes and p + np.uint64(WIDTH) <= end:
+            (apart, slid, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz, dx, dy, dz, overlap,
+             ri, rj, fn, sx, sy, sz) = four_contacts(
+                p, pos, vel, angvel, radius, surface_type, first, second, history, tables,
+                beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
+            for k in range(WIDTH):
+                q = p + np.uint64(k)
+                if second[q] >= hi:
+                    run = _join_cross(run, q, first, second, counting, count_next, force,
+                                      moment, chunk_sums, cross_slot, cross)
+                elif lane(apart, k):
+                    if touching_before(history, q):
+                        clear_pair(history, q)
+                    run = _join(run, q, 0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                0.0, 0.0, 0.0, 0.0, first, second, counting, count_next, force,
+                                moment, chunk_sums)
+                else:
+                    sliding = lane(slid, k)
+                    history[q, SHEAR] = lane(sx, k)
+                    history[q, SHEAR + 1] = lane(sy, k)
+                    history[q, SHEAR + 2] = lane(sz, k)
+                    history[q, NORMAL] = lane(fn, k)
+                    history[q, SLIDING] = 1.0 if sliding else 0.0
+                    run = _join(run, q, 2 if sliding else 1, True, lane(fx, k), lane(fy, k),
+                                lane(fz, k), lane(m_jx, k), lane(m_jy, k), lane(m_jz, k),
+                                lane(m_ix, k), lane(m_iy, k), lane(m_iz, k), lane(dx, k),
+                                lane(dy, k), lane(dz, k),
+                                lane(overlap, k) / min(lane(ri, k), lane(rj, k)),
+                                first, second, counting, count_next, force, moment, chunk_sums)
+            p += np.uint64(WIDTH)
+        else:
+            if second[p] >= hi:
+                run = _join_cross(run, p, first, second, counting, count_next, force, moment,
+                                  chunk_sums, cross_slot, cross)
+            else:
+                (state, fx1, fy1, fz1, m_jx1, m_jy1, m_jz1, m_ix1, m_iy1, m_iz1, dx1, dy1, dz1,
+                 r) = pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
+                                   history, laws, beta, dashpot_mode, mass, count_prev,
+                                   lengths, shear_step, strain_rate, dt)
+                run = _join(run, p, state, True, fx1, fy1, fz1, m_jx1, m_jy1, m_jz1, m_ix1,
+                            m_iy1, m_iz1, dx1, dy1, dz1, r, first, second, counting,
+                            count_next, force, moment, chunk_sums)
+            p += np.uint64(1)
+    (cur, chunk, fix, fiy, fiz, mix, miy, miz, s00, s11, s22, s01, s02, s12, n_contacts,
+     n_sliding, worst) = run
     if cur >= 0:
         _add_row(force, moment, cur, fix, fiy, fiz, mix, miy, miz)
     if chunk >= 0:

@@ -2,6 +2,8 @@
 import numba as nb
 import numpy as np
 
+from .lanes import sel
+
 
 @nb.njit(cache=True, inline="always")
 def branch_vector(pos, i, j, lengths, shear_step):
@@ -12,28 +14,20 @@ def branch_vector(pos, i, j, lengths, shear_step):
 
 @nb.njit(cache=True, inline="always")
 def minimum_image(dx, dy, dz, lx, ly, lz, shear_step):
-    """The nearest image of a separation between two centres inside the cell."""
-    if dy > 0.5 * ly:
-        dy -= ly
-        dx -= shear_step
-    elif dy < -0.5 * ly:
-        dy += ly
-        dx += shear_step
+    """The nearest image of a separation between two centres inside the cell (floats, or four
+    separations in lanes.Vec4 lanes)."""
+    up = dy > 0.5 * ly
+    down = dy < -0.5 * ly
+    dx = sel(up, dx - shear_step, sel(down, dx + shear_step, dx))
+    dy = sel(up, dy - ly, sel(down, dy + ly, dy))
     # centres are wrapped into the cell, so one or two corrections suffice (the shear step
     # lies in [0, Lx) and can add one more); comparisons are cheaper than floor divisions
     hx = 0.5 * lx
-    if dx > hx:
-        dx -= lx
-        if dx > hx:
-            dx -= lx
-    elif dx < -hx:
-        dx += lx
-        if dx < -hx:
-            dx += lx
-    if dz > 0.5 * lz:
-        dz -= lz
-    elif dz < -0.5 * lz:
-        dz += lz
+    right = dx > hx
+    left = dx < -hx
+    dx = sel(right, dx - lx, sel(left, dx + lx, dx))
+    dx = sel(right, sel(dx > hx, dx - lx, dx), sel(left, sel(dx < -hx, dx + lx, dx), dx))
+    dz = sel(dz > 0.5 * lz, dz - lz, sel(dz < -0.5 * lz, dz + lz, dz))
     return dx, dy, dz
 
 

@@ -13,6 +13,13 @@ history columns, time-step stiffness and summary line then reach the scene, the 
 list rebuilds, the space sort, checkpoints, snapshots and the time step with no other change.
 A law the scene does not use (``Law.active``) is passed to the passes as None, so that numba
 compiles them without its code.
+
+The linear springs, the Coulomb cap and the dashpots are written over numbers that may be
+floats or four contacts' lanes (lanes.Vec4): a choice is ``lanes.sel``, a costly rare branch
+``if lanes.any_(...)``, never a plain ``if`` on a contact's value.  The contact pass then runs
+them four contacts at a time where the scene's laws allow it (``in_lanes``).  A law written
+for floats only (Hertz, rolling) works as it is: a scene that uses it runs one contact at a
+time; to let it run in lanes too, write it the same way and widen ``in_lanes``.
 """
 from collections import namedtuple
 
@@ -199,28 +206,15 @@ def touching_before(history, p):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def pair_law(p, i, j, ti, tj, history, laws, ri, rj, nx, ny, nz, overlap, vx, vy, vz,
-             wix, wiy, wiz, wjx, wjy, wjz, beta, dashpot_mode, share, dt):
-    """The forces of touching pair p (i, j) for one step, from its geometry (unit normal n
-    from i to j, overlap) and the relative velocity v of j's contact point: updates the
-    pair's history and returns (state: 1 sticking, 2 sliding; force on j (3); moment on j
-    (3); moment on i (3)).  ``laws``: kernel_laws(); ``share``: dashpots.implicit_share (the
-    implicit dashpots only)."""
-    tables, hertz_arrays, roll = laws
-    mu = tables[T_FRICTION, ti, tj]
-    kn, ks, fn = normal_stiffness_and_force(hertz_arrays, i, j, ri, rj, overlap,
-                                            tables[T_NORMAL_STIFFNESS, ti, tj],
-                                            tables[T_SHEAR_STIFFNESS, ti, tj])
+def spring_and_dashpot_forces(kn, ks, mu, fn, nx, ny, nz, vx, vy, vz, shear_x, shear_y,
+                              shear_z, fn_old, beta, dashpot_mode, share, dt):
+    """The springs, the Coulomb cap and the dashpots of a touching contact, as a pure function
+    of its carried shear force and normal force (fn_old) and this step's normal n, normal
+    force fn and contact-point velocity v; floats, or four contacts in lanes.Vec4 lanes.
+    Returns (slid, force on j (3), n x its tangential part (3), shear force to carry (3))."""
     vn, tx, ty, tz = normal_and_tangent(vx, vy, vz, nx, ny, nz)
-    ox, oy, oz = turn_into_plane(history[p, SHEAR], history[p, SHEAR + 1],
-                                 history[p, SHEAR + 2], nx, ny, nz)
+    ox, oy, oz = turn_into_plane(shear_x, shear_y, shear_z, nx, ny, nz)
     sx, sy, sz, slid = coulomb_shear(ox, oy, oz, ks, tx, ty, tz, dt, mu, fn)
-    history[p, SHEAR] = sx
-    history[p, SHEAR + 1] = sy
-    history[p, SHEAR + 2] = sz
-    fn_old = history[p, NORMAL]
-    history[p, NORMAL] = fn
-    history[p, SLIDING] = 1.0 if slid else 0.0
     fx = fn * nx + sx
     fy = fn * ny + sy
     fz = fn * nz + sz
@@ -235,12 +229,47 @@ def pair_law(p, i, j, ti, tj, history, laws, ri, rj, nx, ny, nz, overlap, vx, vy
     ftx = fx - fdn * nx
     fty = fy - fdn * ny
     ftz = fz - fdn * nz
-    cx = ny * ftz - nz * fty
-    cy = nz * ftx - nx * ftz
-    cz = nx * fty - ny * ftx
+    return (slid, fx, fy, fz, ny * ftz - nz * fty, nz * ftx - nx * ftz, nx * fty - ny * ftx,
+            sx, sy, sz)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def pair_law(p, i, j, ti, tj, history, laws, ri, rj, nx, ny, nz, overlap, vx, vy, vz,
+             wix, wiy, wiz, wjx, wjy, wjz, beta, dashpot_mode, share, dt):
+    """The forces of touching pair p (i, j) for one step, from its geometry (unit normal n
+    from i to j, overlap) and the relative velocity v of j's contact point: updates the
+    pair's history and returns (state: 1 sticking, 2 sliding; force on j (3); moment on j
+    (3); moment on i (3)).  ``laws``: kernel_laws(); ``share``: dashpots.implicit_share (the
+    implicit dashpots only)."""
+    tables, hertz_arrays, roll = laws
+    mu = tables[T_FRICTION, ti, tj]
+    kn, ks, fn = normal_stiffness_and_force(hertz_arrays, i, j, ri, rj, overlap,
+                                            tables[T_NORMAL_STIFFNESS, ti, tj],
+                                            tables[T_SHEAR_STIFFNESS, ti, tj])
+    slid, fx, fy, fz, cx, cy, cz, sx, sy, sz = spring_and_dashpot_forces(
+        kn, ks, mu, fn, nx, ny, nz, vx, vy, vz, history[p, SHEAR], history[p, SHEAR + 1],
+        history[p, SHEAR + 2], history[p, NORMAL], beta, dashpot_mode, share, dt)
+    history[p, SHEAR] = sx
+    history[p, SHEAR + 1] = sy
+    history[p, SHEAR + 2] = sz
+    history[p, NORMAL] = fn
+    history[p, SLIDING] = 1.0 if slid else 0.0
     mjx, mjy, mjz = -rj * cx, -rj * cy, -rj * cz
     mix, miy, miz = -ri * cx, -ri * cy, -ri * cz
     mjx, mjy, mjz, mix, miy, miz = add_rolling(
         roll, history, p, tables, ti, tj, nx, ny, nz, wjx - wix, wjy - wiy, wjz - wiz, kn, ri,
         rj, fn, dt, mjx, mjy, mjz, mix, miy, miz)
     return 2 if slid else 1, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz
+
+
+def in_lanes(laws):
+    """Whether the contact pass may run these laws four contacts at a time (lanes.Vec4):
+    the laws written for lanes (linear, dashpots); Hertz and rolling run one at a time."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(in_lanes, inline="always")
+def _in_lanes(laws):
+    hertz_type, roll_type = laws.types[1], laws.types[2]
+    ok = isinstance(hertz_type, types.NoneType) and isinstance(roll_type, types.NoneType)
+    return (lambda laws: True) if ok else (lambda laws: False)

@@ -16,6 +16,7 @@ normal, t in the tangent plane), a force on j of  -(cn n + g)  beside the spring
 """
 import numba as nb
 
+from ..lanes import sel, zero_like
 from .base import Law
 
 IMPLICIT, BALL, NORMAL, INCREMENT = 0, 1, 2, 3
@@ -41,10 +42,12 @@ def dashpot_force(mode, beta, kn, ks, vn, tx, ty, tz, share, sliding, dfn, dsx, 
         c = beta / dt
         return -c * dfn, -c * dsx, -c * dsy, -c * dsz
     cn = beta * kn * vn
-    if mode == NORMAL or sliding:
-        return cn, 0.0, 0.0, 0.0
+    zero = zero_like(cn)
+    if mode == NORMAL:
+        return cn, zero, zero, zero
     cs = beta * ks
-    return cn, cs * tx, cs * ty, cs * tz
+    return cn, sel(sliding, zero, cs * tx), sel(sliding, zero, cs * ty), sel(sliding, zero,
+                                                                              cs * tz)
 
 
 # The largest load an explicit dashpot may put on the lightest pair, per variant:

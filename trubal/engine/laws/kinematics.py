@@ -2,10 +2,12 @@
 
 The minimum image of the periodic cell (with the Lees-Edwards step) lives in periodic.py; here
 are the relative velocities.  Scalars in, scalars out: inlined into the compiled passes, a
-function that takes arrays makes numba count references to them at every pair.
+function that takes arrays makes numba count references to them at every pair.  Each takes
+floats or four lanes of them (lanes.Vec4): a choice is ``sel``, not ``if``.
 """
 import numba as nb
-import numpy as np
+
+from ..lanes import any_, sel, sqrt
 
 
 @nb.njit(cache=True, inline="always")
@@ -34,7 +36,7 @@ def normal_and_tangent(vx, vy, vz, nx, ny, nz):
     return vn, vx - vn * nx, vy - vn * ny, vz - vn * nz
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def turn_into_plane(sx, sy, sz, nx, ny, nz):
     """A vector carried from the last step (a shear force, a rolling moment) turned into the
     current tangent plane at its old size: its normal part taken off and the rest scaled back
@@ -45,17 +47,12 @@ def turn_into_plane(sx, sy, sz, nx, ny, nz):
     sx -= sn * nx
     sy -= sn * ny
     sz -= sn * nz
-    if old > 0.0:
-        now = sx * sx + sy * sy + sz * sz
-        if now > 0.0:
-            q = sn * sn / now
-            if q < 1e-3:
-                f = 1.0 + q * (0.5 - 0.125 * q)
-            elif q < 1.0:
-                f = np.sqrt(1.0 + q)
-            else:
-                f = 1.0
-            sx *= f
-            sy *= f
-            sz *= f
-    return sx, sy, sz
+    now = sx * sx + sy * sy + sz * sz
+    # (q is garbage where old or now is 0; those lanes keep f = 1)
+    q = sn * sn / now
+    f = 1.0 + q * (0.5 - 0.125 * q)
+    steep = q >= 1e-3
+    if any_(steep):
+        f = sel(steep, sel(q < 1.0, sqrt(1.0 + q), 1.0), f)
+    f = sel(old > 0.0, sel(now > 0.0, f, 1.0), 1.0)
+    return sx * f, sy * f, sz * f

@@ -9,6 +9,7 @@ capped at mu * Fn.
 import numba as nb
 import numpy as np
 
+from ..lanes import any_, sel, sqrt
 from .base import HistoryField, Law, PairTable
 
 
@@ -17,7 +18,7 @@ def spring_normal_force(kn, overlap):
     return kn * overlap
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def coulomb_shear(sx, sy, sz, ks, tx, ty, tz, dt, mu, fn):
     """The carried shear force (already turned into the contact plane) after this step's
     tangential displacement t dt, capped at mu Fn: (sx, sy, sz, slid)."""
@@ -26,10 +27,13 @@ def coulomb_shear(sx, sy, sz, ks, tx, ty, tz, dt, mu, fn):
     sz -= ks * tz * dt
     limit = mu * fn
     s2 = sx * sx + sy * sy + sz * sz
-    if s2 > limit * limit:
-        f = limit / np.sqrt(s2) if s2 > 0.0 else 0.0
-        return sx * f, sy * f, sz * f, True
-    return sx, sy, sz, False
+    slid = s2 > limit * limit
+    if any_(slid):
+        f = sel(s2 > 0.0, limit / sqrt(s2), 0.0)
+        sx = sel(slid, sx * f, sx)
+        sy = sel(slid, sy * f, sy)
+        sz = sel(slid, sz * f, sz)
+    return sx, sy, sz, slid
 
 
 LAW = Law(

@@ -21,7 +21,7 @@ from .kinematics import turn_into_plane
 TIME_STEP_FACTOR = 2.25 / 0.4
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def rolling_moment(mx, my, mz, nx, ny, nz, wrx, wry, wrz, kn, mu_r, rstar, fn, dt):
     """The carried rolling moment on j after this step; (wrx, wry, wrz) = wj - wi."""
     mx, my, mz = turn_into_plane(mx, my, mz, nx, ny, nz)
