@@ -103,14 +103,14 @@ def _reduce_stress(chunk_sums, stress_sum):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def four_contacts(p, pos, vel, angvel, radius, surface_type, first, second, history, tables,
-                  beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
-    """pair_contact for listed pairs p..p+3 at once, in lanes.Vec4 lanes, for the laws that
-    run in lanes (laws.in_lanes: the linear springs and the dashpots).  Writes no history:
-    returns (apart, slid, force on j (3), moment on j (3), moment on i (3), branch vector (3),
-    overlap, ri, rj, normal force, shear force to carry (3)); a lane that is apart holds
-    garbage."""
-    p1, p2, p3 = p + np.uint64(1), p + np.uint64(2), p + np.uint64(3)
+def four_contacts(p, p1, p2, p3, pos, vel, angvel, radius, surface_type, first, second,
+                  history, tables, beta, dashpot_mode, mass, count_prev, lengths, shear_step,
+                  strain_rate, dt):
+    """pair_contact for listed pairs p, p1, p2, p3 at once, in lanes.Vec4 lanes, for the laws
+    that run in lanes (laws.in_lanes: the linear springs and the dashpots).  Writes no
+    history (keep_lane does): returns (apart, slid, force on j (3), moment on j (3), moment on
+    i (3), branch vector (3), overlap, ri, rj, normal force, shear force to carry (3)); a lane
+    that is apart holds garbage."""
     i0, i1 = np.uint64(first[p]), np.uint64(first[p1])
     i2, i3 = np.uint64(first[p2]), np.uint64(first[p3])
     j0, j1 = np.uint64(second[p]), np.uint64(second[p1])
@@ -176,6 +176,23 @@ def four_contacts(p, pos, vel, angvel, radius, surface_type, first, second, hist
         beta, dashpot_mode, share, dt)
     return (apart, slid, fx, fy, fz, -rj * cx, -rj * cy, -rj * cz, -ri * cx, -ri * cy,
             -ri * cz, dx, dy, dz, overlap, ri, rj, fn, sx, sy, sz)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
+    """What pair p, lane k of four_contacts, carries to the next step (a pair apart forgets
+    all); its state: 0 apart, 1 sticking, 2 sliding."""
+    if lane(apart, k):
+        if touching_before(history, p):
+            clear_pair(history, p)
+        return 0
+    sliding = lane(slid, k)
+    history[p, SHEAR] = lane(sx, k)
+    history[p, SHEAR + 1] = lane(sy, k)
+    history[p, SHEAR + 2] = lane(sz, k)
+    history[p, NORMAL] = lane(fn, k)
+    history[p, SLIDING] = 1.0 if sliding else 0.0
+    return 2 if sliding else 1
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -275,31 +292,25 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
         if lanes and p + np.uint64(WIDTH) <= end:
             (apart, slid, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz, dx, dy, dz, overlap,
              ri, rj, fn, sx, sy, sz) = four_contacts(
-                p, pos, vel, angvel, radius, surface_type, first, second, history, tables,
-                beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
+                p, p + np.uint64(1), p + np.uint64(2), p + np.uint64(3), pos, vel, angvel,
+                radius, surface_type, first, second, history, tables, beta, dashpot_mode, mass,
+                count_prev, lengths, shear_step, strain_rate, dt)
             for k in range(WIDTH):
                 q = p + np.uint64(k)
                 if second[q] >= hi:
                     run = _join_cross(run, q, first, second, counting, count_next, force,
                                       moment, chunk_sums, cross_slot, cross)
-                elif lane(apart, k):
-                    if touching_before(history, q):
-                        clear_pair(history, q)
+                    continue
+                state = keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
+                if state == 0:
                     run = _join(run, q, 0, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                 0.0, 0.0, 0.0, 0.0, first, second, counting, count_next, force,
                                 moment, chunk_sums)
                 else:
-                    sliding = lane(slid, k)
-                    history[q, SHEAR] = lane(sx, k)
-                    history[q, SHEAR + 1] = lane(sy, k)
-                    history[q, SHEAR + 2] = lane(sz, k)
-                    history[q, NORMAL] = lane(fn, k)
-                    history[q, SLIDING] = 1.0 if sliding else 0.0
-                    run = _join(run, q, 2 if sliding else 1, True, lane(fx, k), lane(fy, k),
-                                lane(fz, k), lane(m_jx, k), lane(m_jy, k), lane(m_jz, k),
-                                lane(m_ix, k), lane(m_iy, k), lane(m_iz, k), lane(dx, k),
-                                lane(dy, k), lane(dz, k),
-                                lane(overlap, k) / min(lane(ri, k), lane(rj, k)),
+                    run = _join(run, q, state, True, lane(fx, k), lane(fy, k), lane(fz, k),
+                                lane(m_jx, k), lane(m_jy, k), lane(m_jz, k), lane(m_ix, k),
+                                lane(m_iy, k), lane(m_iz, k), lane(dx, k), lane(dy, k),
+                                lane(dz, k), lane(overlap, k) / min(lane(ri, k), lane(rj, k)),
                                 first, second, counting, count_next, force, moment, chunk_sums)
             p += np.uint64(WIDTH)
         else:
@@ -412,14 +423,45 @@ def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surf
     belong to the earlier ones)."""
     n_cross = cross_pairs.shape[0]
     per = (n_cross + blocks - 1) // blocks
-    for q in range(np.uint64(b * per), np.uint64(min(n_cross, (b + 1) * per))):
-        p = np.uint64(cross_pairs[q])
-        (state, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, dx, dy, dz, r) = pair_contact(
-            p, pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
-            dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
-        row = (fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, float(state), dx, dy, dz, r)
-        for k in range(N_CROSS):
-            cross[q, k] = row[k]
+    q = np.uint64(b * per)
+    end = np.uint64(min(n_cross, (b + 1) * per))
+    lanes = in_lanes(laws)
+    tables = laws[0]
+    while q < end:
+        if lanes and q + np.uint64(WIDTH) <= end:
+            (apart, slid, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, dx, dy, dz, overlap, ri, rj,
+             fn, sx, sy, sz) = four_contacts(
+                np.uint64(cross_pairs[q]), np.uint64(cross_pairs[q + np.uint64(1)]),
+                np.uint64(cross_pairs[q + np.uint64(2)]),
+                np.uint64(cross_pairs[q + np.uint64(3)]), pos, vel, angvel, radius,
+                surface_type, first, second, history, tables, beta, dashpot_mode, mass,
+                count_prev, lengths, shear_step, strain_rate, dt)
+            for k in range(WIDTH):
+                qk = q + np.uint64(k)
+                state = keep_lane(history, np.uint64(cross_pairs[qk]), k, apart, slid, fn, sx,
+                                  sy, sz)
+                if state == 0:
+                    row = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, lane(dx, k),
+                           lane(dy, k), lane(dz, k), 0.0)
+                else:
+                    row = (lane(fx, k), lane(fy, k), lane(fz, k), lane(mjx, k), lane(mjy, k),
+                           lane(mjz, k), lane(mix, k), lane(miy, k), lane(miz, k), float(state),
+                           lane(dx, k), lane(dy, k), lane(dz, k),
+                           lane(overlap, k) / min(lane(ri, k), lane(rj, k)))
+                for c in range(N_CROSS):
+                    cross[qk, c] = row[c]
+            q += np.uint64(WIDTH)
+        else:
+            p = np.uint64(cross_pairs[q])
+            (state1, fx1, fy1, fz1, mjx1, mjy1, mjz1, mix1, miy1, miz1, dx1, dy1, dz1,
+             r1) = pair_contact(p, pos, vel, angvel, radius, surface_type, first, second,
+                                history, laws, beta, dashpot_mode, mass, count_prev, lengths,
+                                shear_step, strain_rate, dt)
+            row1 = (fx1, fy1, fz1, mjx1, mjy1, mjz1, mix1, miy1, miz1, float(state1), dx1, dy1,
+                    dz1, r1)
+            for c in range(N_CROSS):
+                cross[q, c] = row1[c]
+            q += np.uint64(1)
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
