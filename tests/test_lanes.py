@@ -15,7 +15,7 @@ import pytest
 
 from trubal.engine import laws
 from trubal.engine.contact import contact_pass, pair_contact
-from trubal.engine.lanes import lane, make4, sel, sqrt
+from trubal.engine.lanes import WIDTH, from_tuple, lane, lanes_from, sel, sqrt, take
 from trubal.engine.laws import dashpots
 
 
@@ -75,7 +75,7 @@ def _scene(seed, n=240):
                 first.append(i)
                 second.append(j)
     first, second = np.array(first, np.int64), np.array(second, np.int64)
-    if first.shape[0] % 4 == 0:                    # leave a tail for the pairs alone
+    if first.shape[0] % WIDTH == 0:                # leave a tail for the pairs alone
         first, second = first[:-1], second[:-1]
     pairs = first.shape[0]
     history = np.zeros((pairs, laws.HISTORY_WIDTH))
@@ -116,7 +116,7 @@ def test_four_contacts_at_once_give_each_the_bits_it_gets_alone(beta, mode):
     apart = h_ref[:, laws.NORMAL] == 0.0
     assert 0 < apart.sum() < len(apart) and (history[apart, laws.NORMAL] != 0.0).any()
     assert 0 < ref[1] < ref[0]                               # some slide, some stick
-    assert first.shape[0] % 4 != 0
+    assert first.shape[0] % WIDTH != 0
     assert np.array_equal(h, h_ref)
     scale = np.abs(f_ref).max()
     np.testing.assert_allclose(f, f_ref, rtol=0, atol=1e-12 * scale)
@@ -133,17 +133,18 @@ def _expression(x, y):
 
 @nb.njit(error_model="numpy")
 def _in_lanes(x, y):
-    out = np.empty(4)
-    v = _expression(make4(x[0], x[1], x[2], x[3]), make4(y[0], y[1], y[2], y[3]))
-    for k in range(4):
+    out = np.empty(WIDTH)
+    k_all = lanes_from(0)
+    v = _expression(from_tuple(take(x, k_all)), from_tuple(take(y, k_all)))
+    for k in range(WIDTH):
         out[k] = lane(v, k)
     return out
 
 
 @nb.njit(error_model="numpy")
 def _alone(x, y):
-    out = np.empty(4)
-    for k in range(4):
+    out = np.empty(WIDTH)
+    for k in range(WIDTH):
         out[k] = _expression(x[k], y[k])
     return out
 
@@ -152,8 +153,10 @@ def test_a_lane_computes_what_a_float_does_to_the_bit():
     rng = np.random.default_rng(3)
     specials = np.array([0.0, -0.0, np.inf, -np.inf, np.nan, 0.5, 1e-300, -1e300])
     for _ in range(200):
-        x = np.where(rng.random(4) < 0.2, rng.choice(specials, 4), rng.normal(0, 3, 4))
-        y = np.where(rng.random(4) < 0.2, rng.choice(specials, 4), rng.normal(0, 3, 4))
+        x = np.where(rng.random(WIDTH) < 0.2, rng.choice(specials, WIDTH),
+                     rng.normal(0, 3, WIDTH))
+        y = np.where(rng.random(WIDTH) < 0.2, rng.choice(specials, WIDTH),
+                     rng.normal(0, 3, WIDTH))
         a, b = _in_lanes(x, y), _alone(x, y)
         assert np.array_equal(a, b, equal_nan=True)
         finite = ~np.isnan(a)

@@ -15,7 +15,8 @@ count_next).
 import numba as nb
 import numpy as np
 
-from .lanes import WIDTH, lane, make4, sqrt, zero_like
+from .lanes import (WIDTH, from_tuple, gather, gather_table, lane, lanes_from, sel, sqrt, take,
+                    zero_like)
 from .laws import (NORMAL, SHEAR, SLIDING, T_FRICTION, T_NORMAL_STIFFNESS, T_SHEAR_STIFFNESS,
                    ContactLaws, clear_pair, in_lanes, pair_law, spring_and_dashpot_forces,
                    touching_before)
@@ -103,28 +104,21 @@ def _reduce_stress(chunk_sums, stress_sum):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def four_contacts(p, p1, p2, p3, pos, vel, angvel, radius, surface_type, first, second,
-                  history, tables, beta, dashpot_mode, mass, count_prev, lengths, shear_step,
-                  strain_rate, dt):
-    """pair_contact for listed pairs p, p1, p2, p3 at once, in lanes.Vec4 lanes, for the laws
-    that run in lanes (laws.in_lanes: the linear springs and the dashpots).  Writes no
-    history (keep_lane does): returns (apart, slid, force on j (3), moment on j (3), moment on
-    i (3), branch vector (3), overlap, ri, rj, normal force, shear force to carry (3)); a lane
-    that is apart holds garbage."""
-    i0, i1 = np.uint64(first[p]), np.uint64(first[p1])
-    i2, i3 = np.uint64(first[p2]), np.uint64(first[p3])
-    j0, j1 = np.uint64(second[p]), np.uint64(second[p1])
-    j2, j3 = np.uint64(second[p2]), np.uint64(second[p3])
-    dx, dy, dz = minimum_image(
-        make4(pos[j0, 0] - pos[i0, 0], pos[j1, 0] - pos[i1, 0], pos[j2, 0] - pos[i2, 0],
-              pos[j3, 0] - pos[i3, 0]),
-        make4(pos[j0, 1] - pos[i0, 1], pos[j1, 1] - pos[i1, 1], pos[j2, 1] - pos[i2, 1],
-              pos[j3, 1] - pos[i3, 1]),
-        make4(pos[j0, 2] - pos[i0, 2], pos[j1, 2] - pos[i1, 2], pos[j2, 2] - pos[i2, 2],
-              pos[j3, 2] - pos[i3, 2]),
-        lengths[0], lengths[1], lengths[2], shear_step)
-    ri = make4(radius[i0], radius[i1], radius[i2], radius[i3])
-    rj = make4(radius[j0], radius[j1], radius[j2], radius[j3])
+def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, history, tables,
+                  beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
+    """pair_contact for the lanes.WIDTH listed pairs pp (a tuple) at once, one in each lane of
+    a lanes vector, for the laws that run in lanes (laws.in_lanes: the linear springs and the
+    dashpots).  Writes no history (keep_lane does): returns (apart, slid, force on j (3),
+    moment on j (3), moment on i (3), branch vector (3), overlap, ri, rj, normal force, shear
+    force to carry (3)); a lane that is apart holds garbage."""
+    ii = take(first, pp)
+    jj = take(second, pp)
+    dx, dy, dz = minimum_image(gather(pos, jj, 0) - gather(pos, ii, 0),
+                               gather(pos, jj, 1) - gather(pos, ii, 1),
+                               gather(pos, jj, 2) - gather(pos, ii, 2),
+                               lengths[0], lengths[1], lengths[2], shear_step)
+    ri = from_tuple(take(radius, ii))
+    rj = from_tuple(take(radius, jj))
     d2 = dx * dx + dy * dy + dz * dz
     reach = ri + rj
     apart = d2 >= reach * reach
@@ -132,55 +126,38 @@ def four_contacts(p, p1, p2, p3, pos, vel, angvel, radius, surface_type, first, 
     inv = 1.0 / dist
     nx, ny, nz = dx * inv, dy * inv, dz * inv
     overlap = reach - dist
-    wix = make4(angvel[i0, 0], angvel[i1, 0], angvel[i2, 0], angvel[i3, 0])
-    wiy = make4(angvel[i0, 1], angvel[i1, 1], angvel[i2, 1], angvel[i3, 1])
-    wiz = make4(angvel[i0, 2], angvel[i1, 2], angvel[i2, 2], angvel[i3, 2])
-    wjx = make4(angvel[j0, 0], angvel[j1, 0], angvel[j2, 0], angvel[j3, 0])
-    wjy = make4(angvel[j0, 1], angvel[j1, 1], angvel[j2, 1], angvel[j3, 1])
-    wjz = make4(angvel[j0, 2], angvel[j1, 2], angvel[j2, 2], angvel[j3, 2])
-    vx, vy, vz = centre_velocity(
-        make4(vel[i0, 0], vel[i1, 0], vel[i2, 0], vel[i3, 0]),
-        make4(vel[i0, 1], vel[i1, 1], vel[i2, 1], vel[i3, 1]),
-        make4(vel[i0, 2], vel[i1, 2], vel[i2, 2], vel[i3, 2]),
-        make4(vel[j0, 0], vel[j1, 0], vel[j2, 0], vel[j3, 0]),
-        make4(vel[j0, 1], vel[j1, 1], vel[j2, 1], vel[j3, 1]),
-        make4(vel[j0, 2], vel[j1, 2], vel[j2, 2], vel[j3, 2]),
-        dx, dy, dz, strain_rate[0], strain_rate[1], strain_rate[2], 2.0 * strain_rate[3])
+    wix, wiy, wiz = gather(angvel, ii, 0), gather(angvel, ii, 1), gather(angvel, ii, 2)
+    wjx, wjy, wjz = gather(angvel, jj, 0), gather(angvel, jj, 1), gather(angvel, jj, 2)
+    vx, vy, vz = centre_velocity(gather(vel, ii, 0), gather(vel, ii, 1), gather(vel, ii, 2),
+                                 gather(vel, jj, 0), gather(vel, jj, 1), gather(vel, jj, 2),
+                                 dx, dy, dz, strain_rate[0], strain_rate[1], strain_rate[2],
+                                 2.0 * strain_rate[3])
     vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri, rj,
                                         nx, ny, nz)
     share = zero_like(dx)
     if beta > 0.0 and dashpot_mode == IMPLICIT:
-        share = make4(implicit_share(count_prev[i0], count_prev[j0], mass[i0], mass[j0], dt),
-                      implicit_share(count_prev[i1], count_prev[j1], mass[i1], mass[j1], dt),
-                      implicit_share(count_prev[i2], count_prev[j2], mass[i2], mass[j2], dt),
-                      implicit_share(count_prev[i3], count_prev[j3], mass[i3], mass[j3], dt))
-    t0, u0 = surface_type[i0], surface_type[j0]
-    t1, u1 = surface_type[i1], surface_type[j1]
-    t2, u2 = surface_type[i2], surface_type[j2]
-    t3, u3 = surface_type[i3], surface_type[j3]
-    kn = make4(tables[T_NORMAL_STIFFNESS, t0, u0], tables[T_NORMAL_STIFFNESS, t1, u1],
-               tables[T_NORMAL_STIFFNESS, t2, u2], tables[T_NORMAL_STIFFNESS, t3, u3])
-    ks = make4(tables[T_SHEAR_STIFFNESS, t0, u0], tables[T_SHEAR_STIFFNESS, t1, u1],
-               tables[T_SHEAR_STIFFNESS, t2, u2], tables[T_SHEAR_STIFFNESS, t3, u3])
-    mu = make4(tables[T_FRICTION, t0, u0], tables[T_FRICTION, t1, u1],
-               tables[T_FRICTION, t2, u2], tables[T_FRICTION, t3, u3])
+        # implicit_share: max(count, 1) / mass of each sphere, summed, times dt
+        ci = from_tuple(take(count_prev, ii))
+        cj = from_tuple(take(count_prev, jj))
+        share = (sel(ci > 1.0, ci, 1.0) / from_tuple(take(mass, ii))
+                 + sel(cj > 1.0, cj, 1.0) / from_tuple(take(mass, jj))) * dt
+    ti = take(surface_type, ii)
+    tj = take(surface_type, jj)
+    kn = gather_table(tables, T_NORMAL_STIFFNESS, ti, tj)
     fn = spring_normal_force(kn, overlap)
     slid, fx, fy, fz, cx, cy, cz, sx, sy, sz = spring_and_dashpot_forces(
-        kn, ks, mu, fn, nx, ny, nz, vx, vy, vz,
-        make4(history[p, SHEAR], history[p1, SHEAR], history[p2, SHEAR], history[p3, SHEAR]),
-        make4(history[p, SHEAR + 1], history[p1, SHEAR + 1], history[p2, SHEAR + 1],
-              history[p3, SHEAR + 1]),
-        make4(history[p, SHEAR + 2], history[p1, SHEAR + 2], history[p2, SHEAR + 2],
-              history[p3, SHEAR + 2]),
-        make4(history[p, NORMAL], history[p1, NORMAL], history[p2, NORMAL], history[p3, NORMAL]),
-        beta, dashpot_mode, share, dt)
+        kn, gather_table(tables, T_SHEAR_STIFFNESS, ti, tj),
+        gather_table(tables, T_FRICTION, ti, tj), fn, nx, ny, nz, vx, vy, vz,
+        gather(history, pp, SHEAR), gather(history, pp, SHEAR + 1),
+        gather(history, pp, SHEAR + 2), gather(history, pp, NORMAL), beta, dashpot_mode, share,
+        dt)
     return (apart, slid, fx, fy, fz, -rj * cx, -rj * cy, -rj * cz, -ri * cx, -ri * cy,
             -ri * cz, dx, dy, dz, overlap, ri, rj, fn, sx, sy, sz)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
-    """What pair p, lane k of four_contacts, carries to the next step (a pair apart forgets
+    """What pair p, lane k of lane_contacts, carries to the next step (a pair apart forgets
     all); its state: 0 apart, 1 sticking, 2 sliding."""
     if lane(apart, k):
         if touching_before(history, p):
@@ -271,8 +248,8 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     sphere got its share there; here it only joins its row's sums.  The stress of each CHUNK of
     first spheres goes to chunk_sums[chunk].
 
-    Where the laws run in lanes (laws.in_lanes), the pairs are computed four at a time
-    (four_contacts) and then joined one by one in list order, so the sums are the same.
+    Where the laws run in lanes (laws.in_lanes), the pairs are computed lanes.WIDTH at a time
+    (lane_contacts) and then joined one by one in list order, so the sums are the same.
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
@@ -291,10 +268,10 @@ def _rows(p_lo, p_hi, hi, pos, vel, angvel, radius, surface_type, first, second,
     while p < end:
         if lanes and p + np.uint64(WIDTH) <= end:
             (apart, slid, fx, fy, fz, m_jx, m_jy, m_jz, m_ix, m_iy, m_iz, dx, dy, dz, overlap,
-             ri, rj, fn, sx, sy, sz) = four_contacts(
-                p, p + np.uint64(1), p + np.uint64(2), p + np.uint64(3), pos, vel, angvel,
-                radius, surface_type, first, second, history, tables, beta, dashpot_mode, mass,
-                count_prev, lengths, shear_step, strain_rate, dt)
+             ri, rj, fn, sx, sy, sz) = lane_contacts(
+                lanes_from(p), pos, vel, angvel, radius, surface_type, first, second, history,
+                tables, beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate,
+                dt)
             for k in range(WIDTH):
                 q = p + np.uint64(k)
                 if second[q] >= hi:
@@ -430,12 +407,10 @@ def cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius, surf
     while q < end:
         if lanes and q + np.uint64(WIDTH) <= end:
             (apart, slid, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, dx, dy, dz, overlap, ri, rj,
-             fn, sx, sy, sz) = four_contacts(
-                np.uint64(cross_pairs[q]), np.uint64(cross_pairs[q + np.uint64(1)]),
-                np.uint64(cross_pairs[q + np.uint64(2)]),
-                np.uint64(cross_pairs[q + np.uint64(3)]), pos, vel, angvel, radius,
-                surface_type, first, second, history, tables, beta, dashpot_mode, mass,
-                count_prev, lengths, shear_step, strain_rate, dt)
+             fn, sx, sy, sz) = lane_contacts(
+                take(cross_pairs, lanes_from(q)), pos, vel, angvel, radius, surface_type,
+                first, second, history, tables, beta, dashpot_mode, mass, count_prev, lengths,
+                shear_step, strain_rate, dt)
             for k in range(WIDTH):
                 qk = q + np.uint64(k)
                 state = keep_lane(history, np.uint64(cross_pairs[qk]), k, apart, slid, fn, sx,

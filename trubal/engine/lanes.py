@@ -1,12 +1,18 @@
-"""Four contacts at once: a numba type for four doubles in one vector register (``Vec4``), and
-the few functions the contact laws need to run on either a float or a Vec4.
+"""Several contacts at once: a numba type for WIDTH doubles in one vector register (``vec``),
+and the few functions the contact laws need to run on either a float or a vector.
 
 The laws (laws/) are written once, over numbers: ``+ - * /``, comparisons, ``sel`` for a value
 picked by a condition (both sides computed), ``sqrt``, ``any_`` for a branch taken when any
-lane needs it.  Given floats they compile to the scalar code the passes always ran; given Vec4s
-to packed AVX instructions on four contacts (contact.py's rows).  Each lane does the IEEE
+lane needs it.  Given floats they compile to the scalar code the passes always ran; given vectors
+to packed AVX instructions on WIDTH contacts (contact.lane_contacts).  Each lane does the IEEE
 operations of the scalar code in the same order and nothing is fused (no fastmath), so a
 contact gets the same bits in a lane as alone.
+
+WIDTH is 4, one AVX register of doubles: eight lanes (two registers an operation, which LLVM
+interleaves) ran 7-9% slower in the contact pass, from the values spilled and the lanes taken
+out one by one for the sums in list order (docs/performance.md).  The gathers (``take``,
+``gather``, ``gather_table``) read a lane's values by an index tuple, so the width is this one
+number.
 """
 import operator
 
@@ -18,30 +24,30 @@ from numba.extending import intrinsic, models, overload, register_model
 WIDTH = 4
 
 
-class Vec4Type(types.Type):
+class VecType(types.Type):
     def __init__(self):
-        super().__init__(name="Vec4")
+        super().__init__(name=f"Vec{WIDTH}")
 
 
-class Mask4Type(types.Type):
+class MaskType(types.Type):
     def __init__(self):
-        super().__init__(name="Mask4")
+        super().__init__(name=f"Mask{WIDTH}")
 
 
-vec4 = Vec4Type()
-mask4 = Mask4Type()
+vec = VecType()
+mask = MaskType()
 _LV = ir.VectorType(ir.DoubleType(), WIDTH)
 _LM = ir.VectorType(ir.IntType(1), WIDTH)
 
 
-@register_model(Vec4Type)
-class _Vec4Model(models.PrimitiveModel):
+@register_model(VecType)
+class _VecModel(models.PrimitiveModel):
     def __init__(self, dmm, fe_type):
         super().__init__(dmm, fe_type, _LV)
 
 
-@register_model(Mask4Type)
-class _Mask4Model(models.PrimitiveModel):
+@register_model(MaskType)
+class _MaskModel(models.PrimitiveModel):
     def __init__(self, dmm, fe_type):
         super().__init__(dmm, fe_type, _LM)
 
@@ -51,8 +57,8 @@ def _i32(k):
 
 
 def _vector(context, builder, ty, value):
-    """A Vec4 argument as it is, a number broadcast to the four lanes."""
-    if isinstance(ty, Vec4Type):
+    """A vector argument as it is, a number broadcast to every lane."""
+    if isinstance(ty, VecType):
         return value
     x = context.cast(builder, value, ty, types.float64)
     v = ir.Constant(_LV, ir.Undefined)
@@ -62,30 +68,114 @@ def _vector(context, builder, ty, value):
 
 
 def _either(a, b):
-    return ((isinstance(a, Vec4Type) or isinstance(b, Vec4Type))
-            and isinstance(a, (Vec4Type, types.Number))
-            and isinstance(b, (Vec4Type, types.Number)))
+    return ((isinstance(a, VecType) or isinstance(b, VecType))
+            and isinstance(a, (VecType, types.Number))
+            and isinstance(b, (VecType, types.Number)))
 
 
 @intrinsic
-def make4(typingctx, a, b, c, d):
-    """The Vec4 of four numbers (lane 0 first)."""
+def from_tuple(typingctx, t):
+    """The vector of a tuple of WIDTH numbers (lane 0 first)."""
+    if not isinstance(t, types.UniTuple) or t.count != WIDTH:
+        return None
+
     def codegen(context, builder, sig, args):
         v = ir.Constant(_LV, ir.Undefined)
-        for k, (x, t) in enumerate(zip(args, sig.args)):
-            v = builder.insert_element(v, context.cast(builder, x, t, types.float64), _i32(k))
+        for k in range(WIDTH):
+            x = context.cast(builder, builder.extract_value(args[0], k), t.dtype, types.float64)
+            v = builder.insert_element(v, x, _i32(k))
         return v
-    return vec4(a, b, c, d), codegen
+    return vec(t), codegen
+
+
+@intrinsic
+def lanes_from(typingctx, p):
+    """(p, p + 1, ..., p + WIDTH - 1), unsigned."""
+    def codegen(context, builder, sig, args):
+        out = cgutils.get_null_value(context.get_value_type(sig.return_type))
+        start = context.cast(builder, args[0], sig.args[0], types.uint64)
+        for k in range(WIDTH):
+            out = builder.insert_value(out, builder.add(start, ir.Constant(start.type, k)), k)
+        return out
+    return types.UniTuple(types.uint64, WIDTH)(p), codegen
+
+
+def _element(context, builder, aryty, ary, inds):
+    a = context.make_array(aryty)(context, builder, ary)
+    ptr = cgutils.get_item_pointer2(context, builder, data=a.data,
+                                    shape=cgutils.unpack_tuple(builder, a.shape),
+                                    strides=cgutils.unpack_tuple(builder, a.strides),
+                                    layout=aryty.layout, inds=inds)
+    return builder.load(ptr)
+
+
+def _intp(context, builder, ty, value):
+    return context.cast(builder, value, ty, types.intp)
+
+
+@intrinsic
+def take(typingctx, arr, idx):
+    """(arr[idx[0]], ..., arr[idx[WIDTH - 1]]) of a 1-D array, the indices taken as valid."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and isinstance(idx, types.UniTuple)
+            and idx.count == WIDTH):
+        return None
+
+    def codegen(context, builder, sig, args):
+        out = cgutils.get_null_value(context.get_value_type(sig.return_type))
+        for k in range(WIDTH):
+            i = _intp(context, builder, idx.dtype, builder.extract_value(args[1], k))
+            out = builder.insert_value(out, _element(context, builder, arr, args[0], [i]), k)
+        return out
+    return types.UniTuple(arr.dtype, WIDTH)(arr, idx), codegen
+
+
+@intrinsic
+def gather(typingctx, arr, idx, col):
+    """The vector of arr[idx[k], col] (a 2-D float array), the indices taken as valid."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 2 and isinstance(idx, types.UniTuple)
+            and idx.count == WIDTH and isinstance(col, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        c = _intp(context, builder, col, args[2])
+        v = ir.Constant(_LV, ir.Undefined)
+        for k in range(WIDTH):
+            i = _intp(context, builder, idx.dtype, builder.extract_value(args[1], k))
+            x = context.cast(builder, _element(context, builder, arr, args[0], [i, c]),
+                             arr.dtype, types.float64)
+            v = builder.insert_element(v, x, _i32(k))
+        return v
+    return vec(arr, idx, col), codegen
+
+
+@intrinsic
+def gather_table(typingctx, arr, table, ti, tj):
+    """The vector of arr[table, ti[k], tj[k]] (a stack of tables per pair of types)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 3 and isinstance(ti, types.UniTuple)
+            and isinstance(tj, types.UniTuple) and ti.count == tj.count == WIDTH):
+        return None
+
+    def codegen(context, builder, sig, args):
+        t = _intp(context, builder, table, args[1])
+        v = ir.Constant(_LV, ir.Undefined)
+        for k in range(WIDTH):
+            a = _intp(context, builder, ti.dtype, builder.extract_value(args[2], k))
+            b = _intp(context, builder, tj.dtype, builder.extract_value(args[3], k))
+            x = context.cast(builder, _element(context, builder, arr, args[0], [t, a, b]),
+                             arr.dtype, types.float64)
+            v = builder.insert_element(v, x, _i32(k))
+        return v
+    return vec(arr, table, ti, tj), codegen
 
 
 @intrinsic
 def lane(typingctx, v, k):
-    """Lane k of a Vec4 (a float) or of a Mask4 (a bool)."""
+    """Lane k of a vector (a float) or of a mask (a bool)."""
     if not isinstance(k, types.Integer):
         return None
-    if isinstance(v, Vec4Type):
+    if isinstance(v, VecType):
         out = types.float64
-    elif isinstance(v, Mask4Type):
+    elif isinstance(v, MaskType):
         out = types.boolean
     else:
         return None
@@ -103,7 +193,7 @@ def _arithmetic(op, name):
         def codegen(context, builder, sig, args):
             return getattr(builder, name)(_vector(context, builder, sig.args[0], args[0]),
                                           _vector(context, builder, sig.args[1], args[1]))
-        return vec4(a, b), codegen
+        return vec(a, b), codegen
 
     @overload(op, inline="always")
     def _typed(a, b):
@@ -133,7 +223,7 @@ def _comparison(op, code):
             return builder.fcmp_ordered(code,
                                         _vector(context, builder, sig.args[0], args[0]),
                                         _vector(context, builder, sig.args[1], args[1]))
-        return mask4(a, b), codegen
+        return mask(a, b), codegen
 
     @overload(op, inline="always")
     def _typed(a, b):
@@ -151,11 +241,11 @@ def _logic(op, name):
     def apply(typingctx, a, b):
         def codegen(context, builder, sig, args):
             return getattr(builder, name)(args[0], args[1])
-        return mask4(a, b), codegen
+        return mask(a, b), codegen
 
     @overload(op, inline="always")
     def _typed(a, b):
-        if isinstance(a, Mask4Type) and isinstance(b, Mask4Type):
+        if isinstance(a, MaskType) and isinstance(b, MaskType):
             return lambda a, b: apply(a, b)
 
 
@@ -167,12 +257,12 @@ _logic(operator.or_, "or_")
 def _negate(typingctx, a):
     def codegen(context, builder, sig, args):
         return builder.fneg(args[0])
-    return vec4(a), codegen
+    return vec(a), codegen
 
 
 @overload(operator.neg, inline="always")
 def _neg(a):
-    if isinstance(a, Vec4Type):
+    if isinstance(a, VecType):
         return lambda a: _negate(a)
 
 
@@ -181,16 +271,16 @@ def _select(typingctx, c, a, b):
     def codegen(context, builder, sig, args):
         return builder.select(args[0], _vector(context, builder, sig.args[1], args[1]),
                               _vector(context, builder, sig.args[2], args[2]))
-    return vec4(c, a, b), codegen
+    return vec(c, a, b), codegen
 
 
 @intrinsic
 def _vsqrt(typingctx, a):
     def codegen(context, builder, sig, args):
         f = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_LV, [_LV]),
-                                           "llvm.sqrt.v4f64")
+                                           f"llvm.sqrt.v{WIDTH}f64")
         return builder.call(f, [args[0]])
-    return vec4(a), codegen
+    return vec(a), codegen
 
 
 @intrinsic
@@ -202,7 +292,7 @@ def _any_lane(typingctx, m):
 
 
 def sel(c, a, b):
-    """a where c holds, else b; lane by lane for a Mask4 c (both sides are computed)."""
+    """a where c holds, else b; lane by lane for a mask c (both sides are computed)."""
     return a if c else b
 
 
@@ -210,7 +300,7 @@ def sel(c, a, b):
 # LLVM inlines these small functions anyway)
 @overload(sel)
 def _sel(c, a, b):
-    if isinstance(c, Mask4Type):
+    if isinstance(c, MaskType):
         return lambda c, a, b: _select(c, a, b)
     if isinstance(c, types.Boolean):
         return lambda c, a, b: a if c else b
@@ -222,7 +312,7 @@ def sqrt(x):
 
 @overload(sqrt, inline="always")
 def _sqrt(x):
-    if isinstance(x, Vec4Type):
+    if isinstance(x, VecType):
         return lambda x: _vsqrt(x)
     if isinstance(x, types.Number):
         return lambda x: np.sqrt(x)
@@ -235,21 +325,28 @@ def any_(c):
 
 @overload(any_, inline="always")
 def _any(c):
-    if isinstance(c, Mask4Type):
+    if isinstance(c, MaskType):
         return lambda c: _any_lane(c)
     if isinstance(c, types.Boolean):
         return lambda c: c
 
 
+@intrinsic
+def _broadcast(typingctx, x):
+    def codegen(context, builder, sig, args):
+        return _vector(context, builder, sig.args[0], args[0])
+    return vec(x), codegen
+
+
 def zero_like(x):
-    """0.0 of x's kind (a float or four lanes of it)."""
+    """0.0 of x's kind (a float or a vector of it)."""
     return 0.0
 
 
 @overload(zero_like, inline="always")
 def _zero_like(x):
-    if isinstance(x, Vec4Type):
-        return lambda x: make4(0.0, 0.0, 0.0, 0.0)
+    if isinstance(x, VecType):
+        return lambda x: _broadcast(0.0)
     if isinstance(x, types.Number):
         return lambda x: 0.0
 
@@ -261,7 +358,7 @@ def flag(c):
 
 @overload(flag)
 def _flag(c):
-    if isinstance(c, Mask4Type):
+    if isinstance(c, MaskType):
         return lambda c: _select(c, 1.0, 0.0)
     if isinstance(c, types.Boolean):
         return lambda c: 1.0 if c else 0.0

@@ -15,11 +15,11 @@ A law the scene does not use (``Law.active``) is passed to the passes as None, s
 compiles them without its code.
 
 The linear springs, the Coulomb cap and the dashpots are written over numbers that may be
-floats or four contacts' lanes (lanes.Vec4): a choice is ``lanes.sel``, a costly rare branch
-``if lanes.any_(...)``, never a plain ``if`` on a contact's value.  The contact pass then runs
-them four contacts at a time where the scene's laws allow it (``in_lanes``).  A law written
-for floats only (Hertz, rolling) works as it is: a scene that uses it runs one contact at a
-time; to let it run in lanes too, write it the same way and widen ``in_lanes``.
+floats or several contacts' lanes (a lanes vector): a choice is ``lanes.sel``, a costly rare
+branch ``if lanes.any_(...)``, never a plain ``if`` on a contact's value.  The contact pass
+then runs them lanes.WIDTH contacts at a time where the scene's laws allow it (``in_lanes``).
+A law written for floats only (Hertz, rolling) works as it is: a scene that uses it runs one
+contact at a time; to let it run in lanes too, write it the same way and widen ``in_lanes``.
 """
 from collections import namedtuple
 
@@ -210,7 +210,7 @@ def spring_and_dashpot_forces(kn, ks, mu, fn, nx, ny, nz, vx, vy, vz, shear_x, s
                               shear_z, fn_old, beta, dashpot_mode, share, dt):
     """The springs, the Coulomb cap and the dashpots of a touching contact, as a pure function
     of its carried shear force and normal force (fn_old) and this step's normal n, normal
-    force fn and contact-point velocity v; floats, or four contacts in lanes.Vec4 lanes.
+    force fn and contact-point velocity v; floats, or lanes.WIDTH contacts in a lanes vector.
     Returns (slid, force on j (3), n x its tangential part (3), shear force to carry (3))."""
     vn, tx, ty, tz = normal_and_tangent(vx, vy, vz, nx, ny, nz)
     ox, oy, oz = turn_into_plane(shear_x, shear_y, shear_z, nx, ny, nz)
@@ -263,7 +263,7 @@ def pair_law(p, i, j, ti, tj, history, laws, ri, rj, nx, ny, nz, overlap, vx, vy
 
 
 def in_lanes(laws):
-    """Whether the contact pass may run these laws four contacts at a time (lanes.Vec4):
+    """Whether the contact pass may run these laws several contacts at a time (lanes):
     the laws written for lanes (linear, dashpots); Hertz and rolling run one at a time."""
     raise NotImplementedError("compiled code only")
 
