@@ -19,6 +19,8 @@ import operator
 import numpy as np
 from llvmlite import ir
 from numba.core import cgutils, types
+from numba.core.imputils import lower_builtin
+from numba.core.typing.templates import AbstractTemplate, infer_global, signature
 from numba.extending import intrinsic, models, overload, register_model
 
 WIDTH = 4
@@ -187,83 +189,62 @@ def lane(typingctx, v, k):
     return out(v, k), codegen
 
 
-def _arithmetic(op, name):
-    @intrinsic
-    def apply(typingctx, a, b):
-        def codegen(context, builder, sig, args):
-            return getattr(builder, name)(_vector(context, builder, sig.args[0], args[0]),
-                                          _vector(context, builder, sig.args[1], args[1]))
-        return vec(a, b), codegen
+# The operators are typed by templates and lowered straight to LLVM: an @overload of each would
+# be inlined at numba's IR level at every use, which made the first compile 9 s longer.
+def _binary(op, result, make):
+    """Type op on (vector or number, vector or number) as ``result`` and lower it by
+    make(builder, x, y) on the two operands as vectors."""
+    @infer_global(op)
+    class _Typed(AbstractTemplate):
+        def generic(self, args, kws):
+            if len(args) == 2 and not kws and _either(*args):
+                return signature(result, *args)
 
-    @overload(op, inline="always")
-    def _typed(a, b):
-        if _either(a, b):
-            return lambda a, b: apply(a, b)
-    return apply
-
-
-def _in_place(iop, apply):
-    @overload(iop, inline="always")
-    def _typed(a, b):
-        if _either(a, b):
-            return lambda a, b: apply(a, b)
+    def lower(context, builder, sig, args):
+        return make(builder, _vector(context, builder, sig.args[0], args[0]),
+                    _vector(context, builder, sig.args[1], args[1]))
+    for pair in ((VecType, VecType), (VecType, types.Number), (types.Number, VecType)):
+        lower_builtin(op, *pair)(lower)
 
 
-for _op, _iop, _name in ((operator.add, operator.iadd, "fadd"),
-                         (operator.sub, operator.isub, "fsub"),
-                         (operator.mul, operator.imul, "fmul"),
-                         (operator.truediv, operator.itruediv, "fdiv")):
-    _in_place(_iop, _arithmetic(_op, _name))
-
-
-def _comparison(op, code):
-    @intrinsic
-    def apply(typingctx, a, b):
-        def codegen(context, builder, sig, args):
-            return builder.fcmp_ordered(code,
-                                        _vector(context, builder, sig.args[0], args[0]),
-                                        _vector(context, builder, sig.args[1], args[1]))
-        return mask(a, b), codegen
-
-    @overload(op, inline="always")
-    def _typed(a, b):
-        if _either(a, b):
-            return lambda a, b: apply(a, b)
-
+for _ops, _name in (((operator.add, operator.iadd), "fadd"),
+                    ((operator.sub, operator.isub), "fsub"),
+                    ((operator.mul, operator.imul), "fmul"),
+                    ((operator.truediv, operator.itruediv), "fdiv")):
+    for _op in _ops:
+        _binary(_op, vec, lambda builder, x, y, _name=_name: getattr(builder, _name)(x, y))
 
 for _op, _code in ((operator.lt, "<"), (operator.gt, ">"), (operator.le, "<="),
                    (operator.ge, ">=")):
-    _comparison(_op, _code)
+    _binary(_op, mask, lambda builder, x, y, _code=_code: builder.fcmp_ordered(_code, x, y))
 
 
 def _logic(op, name):
-    @intrinsic
-    def apply(typingctx, a, b):
-        def codegen(context, builder, sig, args):
-            return getattr(builder, name)(args[0], args[1])
-        return mask(a, b), codegen
+    @infer_global(op)
+    class _Typed(AbstractTemplate):
+        def generic(self, args, kws):
+            if len(args) == 2 and all(isinstance(a, MaskType) for a in args):
+                return signature(mask, *args)
 
-    @overload(op, inline="always")
-    def _typed(a, b):
-        if isinstance(a, MaskType) and isinstance(b, MaskType):
-            return lambda a, b: apply(a, b)
+    @lower_builtin(op, MaskType, MaskType)
+    def lower(context, builder, sig, args):
+        return getattr(builder, name)(args[0], args[1])
 
 
 _logic(operator.and_, "and_")
 _logic(operator.or_, "or_")
 
 
-@intrinsic
-def _negate(typingctx, a):
-    def codegen(context, builder, sig, args):
-        return builder.fneg(args[0])
-    return vec(a), codegen
+@infer_global(operator.neg)
+class _Negated(AbstractTemplate):
+    def generic(self, args, kws):
+        if len(args) == 1 and isinstance(args[0], VecType):
+            return signature(vec, args[0])
 
 
-@overload(operator.neg, inline="always")
-def _neg(a):
-    if isinstance(a, VecType):
-        return lambda a: _negate(a)
+@lower_builtin(operator.neg, VecType)
+def _negate(context, builder, sig, args):
+    return builder.fneg(args[0])
 
 
 @intrinsic
