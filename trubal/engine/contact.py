@@ -15,11 +15,11 @@ count_next).
 import numba as nb
 import numpy as np
 
-from .lanes import (WIDTH, from_tuple, gather, gather_table, lane, lanes_from, sel, sqrt, take,
+from .lanes import (WIDTH, from_tuple, gather, gather_table, lane, lanes_from, sqrt, take,
                     zero_like)
-from .laws import (NORMAL, SHEAR, SLIDING, T_FRICTION, T_NORMAL_STIFFNESS, T_SHEAR_STIFFNESS,
-                   ContactLaws, clear_pair, in_lanes, pair_law, spring_and_dashpot_forces,
-                   touching_before)
+from .laws import (NORMAL, SHEAR, T_FRICTION, T_NORMAL_STIFFNESS, T_SHEAR_STIFFNESS,
+                   ContactLaws, carry, clear_pair, in_lanes, pair_law,
+                   spring_and_dashpot_forces, touching_before)
 from .laws.dashpots import IMPLICIT, implicit_share
 from .laws.kinematics import centre_velocity, contact_point_velocity
 from .laws.linear import spring_normal_force
@@ -136,11 +136,9 @@ def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, his
                                         nx, ny, nz)
     share = zero_like(dx)
     if beta > 0.0 and dashpot_mode == IMPLICIT:
-        # implicit_share: max(count, 1) / mass of each sphere, summed, times dt
-        ci = from_tuple(take(count_prev, ii))
-        cj = from_tuple(take(count_prev, jj))
-        share = (sel(ci > 1.0, ci, 1.0) / from_tuple(take(mass, ii))
-                 + sel(cj > 1.0, cj, 1.0) / from_tuple(take(mass, jj))) * dt
+        share = implicit_share(from_tuple(take(count_prev, ii)),
+                               from_tuple(take(count_prev, jj)), from_tuple(take(mass, ii)),
+                               from_tuple(take(mass, jj)), dt)
     ti = take(surface_type, ii)
     tj = take(surface_type, jj)
     kn = gather_table(tables, T_NORMAL_STIFFNESS, ti, tj)
@@ -164,11 +162,7 @@ def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
             clear_pair(history, p)
         return 0
     sliding = lane(slid, k)
-    history[p, SHEAR] = lane(sx, k)
-    history[p, SHEAR + 1] = lane(sy, k)
-    history[p, SHEAR + 2] = lane(sz, k)
-    history[p, NORMAL] = lane(fn, k)
-    history[p, SLIDING] = 1.0 if sliding else 0.0
+    carry(history, p, lane(sx, k), lane(sy, k), lane(sz, k), lane(fn, k), sliding)
     return 2 if sliding else 1
 
 

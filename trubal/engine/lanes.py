@@ -124,11 +124,26 @@ def take(typingctx, arr, idx):
 
     def codegen(context, builder, sig, args):
         out = cgutils.get_null_value(context.get_value_type(sig.return_type))
-        for k in range(WIDTH):
-            i = _intp(context, builder, idx.dtype, builder.extract_value(args[1], k))
+        for k, i in enumerate(_lanes_of(context, builder, idx, args[1])):
             out = builder.insert_value(out, _element(context, builder, arr, args[0], [i]), k)
         return out
     return types.UniTuple(arr.dtype, WIDTH)(arr, idx), codegen
+
+
+def _gathered(context, builder, aryty, ary, indices):
+    """The vector of ary[indices[k]] (each a list of intp values), as doubles."""
+    v = ir.Constant(_LV, ir.Undefined)
+    for k, inds in enumerate(indices):
+        x = context.cast(builder, _element(context, builder, aryty, ary, inds), aryty.dtype,
+                         types.float64)
+        v = builder.insert_element(v, x, _i32(k))
+    return v
+
+
+def _lanes_of(context, builder, ty, value):
+    """The WIDTH members of a tuple of indices, as intp values."""
+    return [_intp(context, builder, ty.dtype, builder.extract_value(value, k))
+            for k in range(WIDTH)]
 
 
 @intrinsic
@@ -140,13 +155,8 @@ def gather(typingctx, arr, idx, col):
 
     def codegen(context, builder, sig, args):
         c = _intp(context, builder, col, args[2])
-        v = ir.Constant(_LV, ir.Undefined)
-        for k in range(WIDTH):
-            i = _intp(context, builder, idx.dtype, builder.extract_value(args[1], k))
-            x = context.cast(builder, _element(context, builder, arr, args[0], [i, c]),
-                             arr.dtype, types.float64)
-            v = builder.insert_element(v, x, _i32(k))
-        return v
+        return _gathered(context, builder, arr, args[0],
+                         [[i, c] for i in _lanes_of(context, builder, idx, args[1])])
     return vec(arr, idx, col), codegen
 
 
@@ -159,14 +169,9 @@ def gather_table(typingctx, arr, table, ti, tj):
 
     def codegen(context, builder, sig, args):
         t = _intp(context, builder, table, args[1])
-        v = ir.Constant(_LV, ir.Undefined)
-        for k in range(WIDTH):
-            a = _intp(context, builder, ti.dtype, builder.extract_value(args[2], k))
-            b = _intp(context, builder, tj.dtype, builder.extract_value(args[3], k))
-            x = context.cast(builder, _element(context, builder, arr, args[0], [t, a, b]),
-                             arr.dtype, types.float64)
-            v = builder.insert_element(v, x, _i32(k))
-        return v
+        return _gathered(context, builder, arr, args[0],
+                         [[t, a, b] for a, b in zip(_lanes_of(context, builder, ti, args[2]),
+                                                    _lanes_of(context, builder, tj, args[3]))])
     return vec(arr, table, ti, tj), codegen
 
 
@@ -219,20 +224,16 @@ for _op, _code in ((operator.lt, "<"), (operator.gt, ">"), (operator.le, "<="),
     _binary(_op, mask, lambda builder, x, y, _code=_code: builder.fcmp_ordered(_code, x, y))
 
 
-def _logic(op, name):
-    @infer_global(op)
-    class _Typed(AbstractTemplate):
-        def generic(self, args, kws):
-            if len(args) == 2 and all(isinstance(a, MaskType) for a in args):
-                return signature(mask, *args)
-
-    @lower_builtin(op, MaskType, MaskType)
-    def lower(context, builder, sig, args):
-        return getattr(builder, name)(args[0], args[1])
+@infer_global(operator.and_)
+class _Both(AbstractTemplate):
+    def generic(self, args, kws):
+        if len(args) == 2 and all(isinstance(a, MaskType) for a in args):
+            return signature(mask, *args)
 
 
-_logic(operator.and_, "and_")
-_logic(operator.or_, "or_")
+@lower_builtin(operator.and_, MaskType, MaskType)
+def _both(context, builder, sig, args):
+    return builder.and_(args[0], args[1])
 
 
 @infer_global(operator.neg)
@@ -330,16 +331,3 @@ def _zero_like(x):
         return lambda x: _broadcast(0.0)
     if isinstance(x, types.Number):
         return lambda x: 0.0
-
-
-def flag(c):
-    """1.0 where c holds, else 0.0."""
-    return 1.0 if c else 0.0
-
-
-@overload(flag)
-def _flag(c):
-    if isinstance(c, MaskType):
-        return lambda c: _select(c, 1.0, 0.0)
-    if isinstance(c, types.Boolean):
-        return lambda c: 1.0 if c else 0.0

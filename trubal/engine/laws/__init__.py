@@ -201,6 +201,17 @@ def clear_pair(history, p):
 
 
 @nb.njit(cache=True, inline="always")
+def carry(history, p, sx, sy, sz, fn, sliding):
+    """What a touching pair carries to its next step: its shear and normal force, whether it
+    slid."""
+    history[p, SHEAR] = sx
+    history[p, SHEAR + 1] = sy
+    history[p, SHEAR + 2] = sz
+    history[p, NORMAL] = fn
+    history[p, SLIDING] = 1.0 if sliding else 0.0
+
+
+@nb.njit(cache=True, inline="always")
 def touching_before(history, p):
     return history[p, NORMAL] != 0.0 or history[p, SLIDING] != 0.0
 
@@ -249,11 +260,7 @@ def pair_law(p, i, j, ti, tj, history, laws, ri, rj, nx, ny, nz, overlap, vx, vy
     slid, fx, fy, fz, cx, cy, cz, sx, sy, sz = spring_and_dashpot_forces(
         kn, ks, mu, fn, nx, ny, nz, vx, vy, vz, history[p, SHEAR], history[p, SHEAR + 1],
         history[p, SHEAR + 2], history[p, NORMAL], beta, dashpot_mode, share, dt)
-    history[p, SHEAR] = sx
-    history[p, SHEAR + 1] = sy
-    history[p, SHEAR + 2] = sz
-    history[p, NORMAL] = fn
-    history[p, SLIDING] = 1.0 if slid else 0.0
+    carry(history, p, sx, sy, sz, fn, slid)
     mjx, mjy, mjz = -rj * cx, -rj * cy, -rj * cz
     mix, miy, miz = -ri * cx, -ri * cy, -ri * cz
     mjx, mjy, mjz, mix, miy, miz = add_rolling(

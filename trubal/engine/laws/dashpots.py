@@ -80,5 +80,5 @@ LAW = Law(
 @nb.njit(cache=True, inline="always")
 def implicit_share(count_i, count_j, mass_i, mass_j, dt):
     """dt (Zi/mi + Zj/mj): the implicit dashpots' share of the two spheres' mass, from their
-    numbers of contacts in the last step (at least 1)."""
-    return (max(count_i, 1) / mass_i + max(count_j, 1) / mass_j) * dt
+    numbers of contacts in the last step (at least 1); floats or lanes."""
+    return (sel(count_i > 1, count_i, 1) / mass_i + sel(count_j > 1, count_j, 1) / mass_j) * dt
