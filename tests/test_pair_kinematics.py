@@ -152,7 +152,10 @@ def errors(pairs):
     sim.cycle(1)
     s, c = sim.scene.spheres, sim.scene.contacts
     threaded = sim._threaded
-    cross = 0 if threaded is None else int(threaded[5].shape[0])
+    # pairs whose spheres' forces are summed on different threads
+    cross = 0 if threaded is None else int(np.count_nonzero(
+        np.searchsorted(threaded.bounds, c.first, side="right")
+        != np.searchsorted(threaded.bounds, c.second, side="right")))
 
     def rel(a, b):
         return float(np.abs(a - b).max() / np.abs(b).max())

@@ -340,22 +340,21 @@ def test_replay_from_the_checkpoint_gives_the_same_bits_in_blocks(scene, monkeyp
 
 
 @pytest.mark.parametrize("blocks", [2, 3, 4])
-def test_blocks_are_cut_on_stress_chunks_with_even_work(scene, blocks):
-    """block_bounds: whole stress chunks, and each block's work in the block pass (its own
-    pairs, plus W_JOIN / W_INCOMING of each pair between blocks it joins / adds) within the
-    largest chunk's work of the others."""
-    from trubal.engine.contact import CHUNK, W_INCOMING, W_JOIN, _cross, block_bounds
+def test_threads_share_the_pair_chunks_and_spheres_evenly(scene, blocks):
+    """Each pair chunk goes to exactly one thread, the threads' counts within one of each
+    other; the sphere blocks are whole CHUNKs, within one CHUNK of each other."""
+    from trubal.engine.contact import CHUNK, PAIR_CHUNK, block_bounds, chunk_share
     sim = copy.deepcopy(scene)
     sim.rebuild_contacts()
     c = sim.scene.contacts
     n = sim.scene.spheres.count
-    bounds = block_bounds(c.start, c.first, c.second, blocks)
+    n_chunks = -(-c.first.shape[0] // PAIR_CHUNK)
+    shares = [chunk_share(b, blocks, n_chunks) for b in range(blocks)]
+    assert shares[0][0] == 0 and shares[-1][1] == n_chunks
+    assert all(shares[b][1] == shares[b + 1][0] for b in range(blocks - 1))
+    sizes = [hi - lo for lo, hi in shares]
+    assert max(sizes) - min(sizes) <= 1
+    bounds = block_bounds(n, blocks)
     assert bounds[0] == 0 and bounds[-1] == n and np.all(np.diff(bounds) > 0)
     assert np.all(bounds[:-1] % CHUNK == 0)
-    cross = _cross(bounds, c.first, c.second)
-    block_of = np.searchsorted(bounds, np.arange(n), side="right") - 1
-    work = (np.bincount(block_of[c.first[~cross]], minlength=blocks)
-            + W_JOIN * np.bincount(block_of[c.first[cross]], minlength=blocks)
-            + W_INCOMING * np.bincount(block_of[c.second[cross]], minlength=blocks))
-    per_chunk = np.bincount(c.first // CHUNK).max()
-    assert work.max() - work.min() <= per_chunk, (bounds, work)
+    assert np.diff(bounds).max() - np.diff(bounds).min() <= CHUNK

@@ -102,6 +102,38 @@ def lanes_from(typingctx, p):
     return types.UniTuple(types.uint64, WIDTH)(p), codegen
 
 
+def _lane_indices(context, builder, sig, args):
+    start = context.cast(builder, args[0], sig.args[0], types.uint64)
+    end = context.cast(builder, args[1], sig.args[1], types.uint64)
+    return [builder.add(start, ir.Constant(start.type, k)) for k in range(WIDTH)], end
+
+
+@intrinsic
+def lanes_upto(typingctx, p, last):
+    """(p, p + 1, ..., p + WIDTH - 1), each at most ``last``, unsigned: the last group of a
+    range repeats its last index in the lanes past the end."""
+    def codegen(context, builder, sig, args):
+        idx, end = _lane_indices(context, builder, sig, args)
+        out = cgutils.get_null_value(context.get_value_type(sig.return_type))
+        for k, i in enumerate(idx):
+            out = builder.insert_value(
+                out, builder.select(builder.icmp_unsigned("<=", i, end), i, end), k)
+        return out
+    return types.UniTuple(types.uint64, WIDTH)(p, last), codegen
+
+
+@intrinsic
+def lanes_below(typingctx, p, end):
+    """The mask of the lanes of (p, ..., p + WIDTH - 1) below ``end``."""
+    def codegen(context, builder, sig, args):
+        idx, stop = _lane_indices(context, builder, sig, args)
+        out = ir.Constant(_LM, ir.Undefined)
+        for k, i in enumerate(idx):
+            out = builder.insert_element(out, builder.icmp_unsigned("<", i, stop), _i32(k))
+        return out
+    return mask(p, end), codegen
+
+
 def _element(context, builder, aryty, ary, inds):
     a = context.make_array(aryty)(context, builder, ary)
     ptr = cgutils.get_item_pointer2(context, builder, data=a.data,
@@ -236,6 +268,18 @@ def _both(context, builder, sig, args):
     return builder.and_(args[0], args[1])
 
 
+@infer_global(operator.invert)
+class _Not(AbstractTemplate):
+    def generic(self, args, kws):
+        if len(args) == 1 and isinstance(args[0], MaskType):
+            return signature(mask, args[0])
+
+
+@lower_builtin(operator.invert, MaskType)
+def _not(context, builder, sig, args):
+    return builder.not_(args[0])
+
+
 @infer_global(operator.neg)
 class _Negated(AbstractTemplate):
     def generic(self, args, kws):
@@ -331,3 +375,32 @@ def _zero_like(x):
         return lambda x: _broadcast(0.0)
     if isinstance(x, types.Number):
         return lambda x: 0.0
+
+
+@intrinsic
+def zeros(typingctx):
+    """The vector of WIDTH zeros."""
+    def codegen(context, builder, sig, args):
+        return ir.Constant(_LV, None)
+    return vec(), codegen
+
+
+@intrinsic
+def put(typingctx, arr, row, v):
+    """arr[row, :] = the lanes of v, in one vector store (arr: a C-contiguous (rows, WIDTH)
+    float array)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 2 and arr.layout == "C"
+            and arr.dtype == types.float64 and isinstance(row, types.Integer)
+            and isinstance(v, VecType)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        a = context.make_array(sig.args[0])(context, builder, args[0])
+        r = _intp(context, builder, sig.args[1], args[1])
+        ptr = cgutils.get_item_pointer2(context, builder, data=a.data,
+                                        shape=cgutils.unpack_tuple(builder, a.shape),
+                                        strides=cgutils.unpack_tuple(builder, a.strides),
+                                        layout="C", inds=[r, ir.Constant(r.type, 0)])
+        builder.store(args[2], builder.bitcast(ptr, _LV.as_pointer()), align=8)
+        return context.get_dummy_value()
+    return types.void(arr, row, v), codegen

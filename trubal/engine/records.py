@@ -17,8 +17,8 @@ FluidSettings = namedtuple("FluidSettings", ("viscosity", "method", "grid", "par
 # the y walls (walls.wall_update)
 WallState = namedtuple("WallState", ("member", "position", "velocity", "x_velocity", "stress",
                                      "params"))
-# the threads' blocks of spheres and their buffers (contact.contact_pass_blocks; moved:
-# motion's scratch per chunk, motion.advance_blocks)
+# the threads' blocks of spheres and their buffers (contact.contact_pass_blocks: each pair's
+# share of force in ``results``, the pair chunks' tallies; moved: motion's scratch per chunk,
+# motion.advance_blocks)
 BlockBuffers = namedtuple("BlockBuffers", (
-    "bounds", "start", "incoming_start", "incoming", "cross_slot", "cross_pairs", "cross",
-    "chunk_sums", "block_stats", "moved"))
+    "bounds", "start", "incoming_start", "incoming", "results", "tally", "moved"))

@@ -40,8 +40,8 @@ from .stepper import (CELL_SHEAR_STEP, CELL_STRAIN_SINCE_BUILD, CELL_TIME,
                       LOOP_BLOCKS, run_steps)
 
 DEFAULT_SEED = 10001
-# From this many spheres on, the contact pass runs over blocks of spheres, one per thread
-# (contact.contact_pass_blocks), and motion over fixed chunks: the same bits as the serial
+# From this many spheres on, the contact pass runs a share of the pair chunks and a block of
+# spheres per thread (contact.contact_pass_blocks), and motion over fixed chunks: the same bits as the serial
 # passes for any number of threads (tests/test_threads.py).  Two threads pay from about 1,000
 # spheres (6.0 M particle-steps/s against 4.6 M on one); smaller scenes, the thesis's 300
 # among them, stay serial (a lubricated one then runs its fluid pass beside the contact pass).
@@ -888,14 +888,11 @@ class Simulation:
             return None
         buf = self._threaded
         if buf is None or buf.start is not c.start or buf.bounds.shape[0] != blocks + 1:
-            from .contact import CHUNK, N_CROSS, N_STRESS, block_bounds, cross_slots
-            bounds = block_bounds(c.start, c.first, c.second, blocks)
+            from .contact import CHUNK, N_RESULT, block_bounds, tally_shape
             incoming_start, incoming = neighbors.reverse_index(s.count, c.second)
-            slot, pairs = cross_slots(bounds, c.start, c.first, c.second)
-            buf = BlockBuffers(bounds, c.start, incoming_start, incoming, slot, pairs,
-                               np.zeros((pairs.shape[0], N_CROSS)),
-                               np.zeros(((s.count + CHUNK - 1) // CHUNK, N_STRESS)),
-                               np.zeros((blocks, 3)),
+            buf = BlockBuffers(block_bounds(s.count, blocks), c.start, incoming_start, incoming,
+                               np.zeros((c.second.shape[0], N_RESULT)),
+                               np.zeros(tally_shape(c.second.shape[0])),
                                np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)))
             self._threaded = buf
         return buf

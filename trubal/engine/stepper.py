@@ -16,8 +16,8 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import (_reduce_stress, block_rows, block_totals, contact_pass,
-                      contact_pass_blocks, cross_contacts)
+from .contact import (chunk_share, contact_pass, contact_pass_blocks, pair_chunks,
+                      sphere_sums, tally_totals)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL, ContactLaws
 from .laws.dashpots import IMPLICIT
@@ -236,11 +236,10 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
         else:
             t = threaded
             n_c, n_s, worst = contact_pass_blocks(
-                t.bounds, t.start, t.incoming_start, t.incoming, t.cross_slot, t.cross_pairs,
-                t.cross, pos, vel, angvel, radius, surface_type, first, second, history, laws,
-                beta, dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
-                t.chunk_sums, t.block_stats)
+                t.bounds, t.start, t.incoming_start, t.incoming, t.results, t.tally, pos, vel,
+                angvel, radius, surface_type, first, second, history, laws, beta, dashpot_mode,
+                mass, count_prev, count_next, lengths, shear_step, strain_rate, dt, force,
+                moment, stress_sum)
         if counting:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
@@ -316,14 +315,13 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
     run instead of three a step, each thread its block's phases of the contact pass and its
     motion, the first thread the rest (the stress, the servo, the cell).  The threads meet at
     four barriers a step:
-        pairs between blocks | own rows (and gravity) | stress, servo, cell (first thread)
-        | motion | every thread: the drift and the rebuild test, alike.
+        its share of the pair chunks | its block's sphere sums (and gravity) | stress,
+        servo, cell (first thread) | motion | every thread: the drift and the rebuild test.
     Every number is computed by the same operations in the same order as in run_steps, so
     the results are those of the serial passes (tests/test_threads.py)."""
     # (numba's parallel loops cannot take a tuple within a tuple: the records are unpacked
     # outside the loop, laws packed again inside)
-    (bounds, start, incoming_start, incoming, cross_slot, cross_pairs, cross, chunk_sums,
-     block_stats, moved) = threaded
+    bounds, start, incoming_start, incoming, results, tally, moved = threaded
     (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
      force, moment) = spheres
     first, second, history, drift = pairs
@@ -342,11 +340,13 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
     for k in range(N_BARRIER + 2):
         sync[k] = 0
     tables, hertz_arrays, roll = laws
+    counting = beta > 0.0 and dashpot_mode == IMPLICIT
     for b in nb.prange(blocks):
         lead = b == 0
         block_laws = ContactLaws(tables, hertz_arrays, roll)
         lo = bounds[b]
         hi = bounds[b + 1]
+        c_lo, c_hi = chunk_share(b, blocks, tally.shape[0])
         count_prev = count_a
         count_next = count_b
         since_build = cell_scalars[CELL_STRAIN_SINCE_BUILD]
@@ -354,14 +354,12 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         status = STATUS_DONE
         while steps < max_steps:
             shear_step = cell_scalars[CELL_SHEAR_STEP]
-            cross_contacts(b, blocks, cross_pairs, cross, pos, vel, angvel, radius,
-                           surface_type, first, second, history, block_laws, beta,
-                           dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt)
+            pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, second,
+                        history, block_laws, beta, dashpot_mode, mass, count_prev, count_next,
+                        lengths, shear_step, strain_rate, dt, force, moment, results, tally)
             barrier(sync, blocks)
-            block_rows(b, bounds, start, incoming_start, incoming, cross_slot, cross, pos, vel,
-                       angvel, radius, surface_type, first, second, history, block_laws, beta,
-                       dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-                       strain_rate, dt, force, moment, chunk_sums, block_stats)
+            sphere_sums(lo, hi, start, incoming_start, incoming, results, counting, count_next,
+                        force, moment)
             if gravity is not None:      # a block's spheres have all their contacts now
                 add_gravity(force, mass, gravity, lo, hi)
             barrier(sync, blocks)
@@ -374,8 +372,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
                 for a in range(3):
                     for c in range(3):
                         stress_sum[a, c] = 0.0
-                _reduce_stress(chunk_sums, stress_sum)
-                n_c, n_s, worst = block_totals(block_stats)
+                n_c, n_s, worst = tally_totals(tally, stress_sum)
                 word = _settle_forces(stress_sum, stress, lengths, stats, n_c, n_s, worst,
                                       overlap_limit, any_servo, strain_rate, servo_values,
                                       servo_active, servo_gain, servo_max_rate, servo_mode)
