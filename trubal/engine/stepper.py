@@ -16,8 +16,8 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import (chunk_share, contact_pass, contact_pass_blocks, pair_chunks,
-                      sphere_sums, tally_totals)
+from .contact import (contact_pass, contact_pass_blocks, pair_chunks, sphere_sums,
+                      tally_totals)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL, ContactLaws
 from .laws.dashpots import IMPLICIT
@@ -26,7 +26,7 @@ from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_f
 from .squeeze_network import scratch_arrays as network_scratch
 from .motion import CHUNK, _advance_range, advance, advance_blocks, chunk_totals
 from .servo import SERVO_NAMES, servo_update
-from .sync import N_BARRIER, barrier
+from .sync import N_BARRIER, atomic_add, barrier
 from .walls import wall_update
 
 N_SERVO = len(SERVO_NAMES)
@@ -304,21 +304,45 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
     return steps, status
 
 
-# where _run_blocks' threads leave word for each other, after the barrier's own counters
-SYNC_STATUS, SYNC_STEPS = N_BARRIER, N_BARRIER + 1
+# where _run_blocks' threads leave word for each other, after the barrier's own counters: the
+# lead's status and steps; then, per thread, the next pair chunk and sphere chunk of its share
+SYNC_STATUS, SYNC_STEPS, SYNC_NEXT = N_BARRIER, N_BARRIER + 1, N_BARRIER + 2
+
+
+@nb.njit(cache=True, inline="always")
+def _take(sync, at, share, b, blocks):
+    """The next chunk for thread b: from its own share while there is one (share: the first
+    chunk of each thread's, and the end), then from the others' (whoever is slower); -1 when
+    all are taken.  Counters at sync[at + k], from zero: chunk share[k] + counter."""
+    for o in range(blocks):
+        k = (b + o) % blocks
+        c = share[k] + atomic_add(sync, at + k, 1)
+        if c < share[k + 1]:
+            return c
+    return -1
+
+
+@nb.njit(cache=True, inline="always")
+def _even_share(out, blocks, count):
+    """out[k] = the first of ``count`` chunks thread k starts on, out[blocks] = count."""
+    for k in range(blocks + 1):
+        out[k] = k * count // blocks
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threaded, count_a,
                 count_b, any_servo):
-    """run_steps with a block per thread (no fluid, no walls): one parallel loop for the whole
-    run instead of three a step, each thread its block's phases of the contact pass and its
-    motion, the first thread the rest (the stress, the servo, the cell).  The threads meet at
-    four barriers a step:
-        its share of the pair chunks | its block's sphere sums (and gravity) | stress,
-        servo, cell (first thread) | motion | every thread: the drift and the rebuild test.
-    Every number is computed by the same operations in the same order as in run_steps, so
-    the results are those of the serial passes (tests/test_threads.py)."""
+    """run_steps on a thread per block (no fluid, no walls): one parallel loop for the whole
+    run instead of three a step.  Each thread takes the pair chunks of its share, and then the
+    chunks of spheres of its block, one at a time, and then what is left of the others'
+    (atomic counters: one core of a shared machine often runs slower than the other, and a
+    fixed split would leave the faster waiting); the first thread does the rest (the stress,
+    the servo, the cell).  They meet at three barriers
+    a step:
+        pair chunks | stress, servo, cell (first thread) | each sphere chunk's sums (and
+        gravity) and motion | every thread: the drift and the rebuild test, alike.
+    Every number is computed by the same operations in the same order as in run_steps, whoever
+    takes a chunk, so the results are those of the serial passes (tests/test_threads.py)."""
     # (numba's parallel loops cannot take a tuple within a tuple: the records are unpacked
     # outside the loop, laws packed again inside)
     bounds, start, incoming_start, incoming, results, tally, moved = threaded
@@ -334,19 +358,24 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         return 0, STATUS_UNCARRIED
     stats[STAT_LOOP] = LOOP_BLOCKS
     n = pos.shape[0]
+    n_pair_chunks = tally.shape[0]
     # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its
     # own, another start of the threads)
-    sync = np.empty(N_BARRIER + 2, np.int64)
-    for k in range(N_BARRIER + 2):
+    n_sync = SYNC_NEXT + 2 * blocks
+    sync = np.empty(n_sync, np.int64)
+    for k in range(n_sync):
         sync[k] = 0
+    pair_share = np.empty(blocks + 1, np.int64)
+    _even_share(pair_share, blocks, n_pair_chunks)
+    # (the sphere blocks are bounds, on whole CHUNKs)
+    sphere_share = np.empty(blocks + 1, np.int64)
+    for k in range(blocks + 1):
+        sphere_share[k] = (bounds[k] + CHUNK - 1) // CHUNK
     tables, hertz_arrays, roll = laws
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     for b in nb.prange(blocks):
         lead = b == 0
         block_laws = ContactLaws(tables, hertz_arrays, roll)
-        lo = bounds[b]
-        hi = bounds[b + 1]
-        c_lo, c_hi = chunk_share(b, blocks, tally.shape[0])
         count_prev = count_a
         count_next = count_b
         since_build = cell_scalars[CELL_STRAIN_SINCE_BUILD]
@@ -354,24 +383,21 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         status = STATUS_DONE
         while steps < max_steps:
             shear_step = cell_scalars[CELL_SHEAR_STEP]
-            pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, second,
-                        history, block_laws, beta, dashpot_mode, mass, count_prev, count_next,
-                        lengths, shear_step, strain_rate, dt, force, moment, results, tally)
+            c = _take(sync, SYNC_NEXT, pair_share, b, blocks)
+            while c >= 0:
+                pair_chunks(c, c + 1, pos, vel, angvel, radius, surface_type, first, second,
+                            history, block_laws, beta, dashpot_mode, mass, count_prev,
+                            count_next, lengths, shear_step, strain_rate, dt, force, moment,
+                            results, tally)
+                c = _take(sync, SYNC_NEXT, pair_share, b, blocks)
             barrier(sync, blocks)
-            sphere_sums(lo, hi, start, incoming_start, incoming, results, counting, count_next,
-                        force, moment)
-            if gravity is not None:      # a block's spheres have all their contacts now
-                add_gravity(force, mass, gravity, lo, hi)
-            barrier(sync, blocks)
-            if beta > 0.0 and dashpot_mode == IMPLICIT:
-                # this step's counts are read: they become the next step's, cleared
-                for i in range(lo, hi):
-                    count_prev[i] = 0
-                count_prev, count_next = count_next, count_prev
             if lead:
+                # (nobody takes chunks between these two barriers)
+                for k in range(SYNC_NEXT, n_sync):
+                    sync[k] = 0
                 for a in range(3):
-                    for c in range(3):
-                        stress_sum[a, c] = 0.0
+                    for e in range(3):
+                        stress_sum[a, e] = 0.0
                 n_c, n_s, worst = tally_totals(tally, stress_sum)
                 word = _settle_forces(stress_sum, stress, lengths, stats, n_c, n_s, worst,
                                       overlap_limit, any_servo, strain_rate, servo_values,
@@ -381,15 +407,29 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
                 sync[SYNC_STATUS] = word
             barrier(sync, blocks)
             status = sync[SYNC_STATUS]
+            shear_step = cell_scalars[CELL_SHEAR_STEP]
+            # each sphere chunk's forces, and its motion (the cell's new widths are set);
+            # a step that stops still leaves its forces, as the serial loop does
+            c = _take(sync, SYNC_NEXT + blocks, sphere_share, b, blocks)
+            while c >= 0:
+                lo = c * CHUNK
+                hi = min(n, lo + CHUNK)
+                sphere_sums(lo, hi, start, incoming_start, incoming, results, counting,
+                            count_next, force, moment)
+                if gravity is not None:
+                    add_gravity(force, mass, gravity, lo, hi)
+                if status == STATUS_DONE:
+                    moved[c, 0], moved[c, 1] = _advance_range(
+                        lo, hi, pos, vel, angvel, rotation, mass, inertia, step_per_mass,
+                        force, moment, fixity, has_fixity, alpha, dt, strain_rate, drift,
+                        planar, lengths, shear_step)
+                c = _take(sync, SYNC_NEXT + blocks, sphere_share, b, blocks)
+            if counting:
+                # this step's counts (each set by sphere_sums) become the next step's
+                count_prev, count_next = count_next, count_prev
+            barrier(sync, blocks)
             if status != STATUS_DONE:
                 break
-            shear_step = cell_scalars[CELL_SHEAR_STEP]
-            for c in range(lo // CHUNK, (hi + CHUNK - 1) // CHUNK):
-                moved[c, 0], moved[c, 1] = _advance_range(
-                    c * CHUNK, min(n, (c + 1) * CHUNK), pos, vel, angvel, rotation, mass,
-                    inertia, step_per_mass, force, moment, fixity, has_fixity, alpha, dt,
-                    strain_rate, drift, planar, lengths, shear_step)
-            barrier(sync, blocks)
             # every thread reads the same numbers here, so all take the same way out
             max_drift2, kinetic = chunk_totals(moved)
             if lead:
