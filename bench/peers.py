@@ -347,11 +347,17 @@ def run_trubal(sav, warm, steps, threads):
             "contacts_end": int(end["contacts"]) if end.get("contacts") else None}
 
 
-def prime_trubal(sav, threads):
-    """One short deck run, untimed, so that the timed runs find every kernel compiled."""
+# long enough to meet a list rebuild and the space sort (every 1000 cycles): after a change to
+# the kernels, a prime of 20 cycles left those to the timed warm run, whose compile then made
+# the difference of the two runs negative
+PRIME_CYCLES = 1100
+
+
+def prime_trubal(sav, threads, cycles=PRIME_CYCLES):
+    """One deck run, untimed, so that the timed runs find every kernel compiled."""
     with tempfile.TemporaryDirectory() as tmp:
         shutil.copy(sav, Path(tmp) / "compacted.sav")
-        (Path(tmp) / "prime.dat").write_text(TRIAXIAL.format(rate=AXIAL_RATE, cycles=20,
+        (Path(tmp) / "prime.dat").write_text(TRIAXIAL.format(rate=AXIAL_RATE, cycles=cycles,
                                                              p=CONFINING))
         subprocess.run(_trubal_cmd() + ["prime.dat"], cwd=tmp, check=True, capture_output=True,
                        env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))

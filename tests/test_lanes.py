@@ -15,7 +15,8 @@ import pytest
 
 from trubal.engine import laws
 from trubal.engine.contact import contact_pass, pair_contact
-from trubal.engine.lanes import WIDTH, from_tuple, lane, lanes_from, sel, sqrt, take
+from trubal.engine.lanes import (WIDTH, from_tuple, lane, lanes_below, lanes_from, lanes_upto,
+                                 sel, sqrt, take)
 from trubal.engine.laws import dashpots
 
 
@@ -161,3 +162,28 @@ def test_a_lane_computes_what_a_float_does_to_the_bit():
         assert np.array_equal(a, b, equal_nan=True)
         finite = ~np.isnan(a)
         assert np.array_equal(np.signbit(a[finite]), np.signbit(b[finite]))   # -0.0 too
+
+
+@nb.njit
+def _range_lanes(p, end):
+    idx = lanes_upto(p, end - 1)
+    inside = lanes_below(p, end)
+    outside = ~inside
+    out = np.empty((3, WIDTH))
+    v = sel(inside, 1.0, 0.0)
+    w = sel(outside, 1.0, 0.0)
+    for k in range(WIDTH):
+        out[0, k] = idx[k]
+        out[1, k] = lane(v, k)
+        out[2, k] = lane(w, k)
+    return out
+
+
+@pytest.mark.parametrize("p, end", [(0, 4), (8, 10), (5, 6), (12, 100)])
+def test_the_last_lanes_of_a_range_repeat_its_last_pair_and_are_masked(p, end):
+    """A range's last group: the lanes past its end read its last pair and are masked off."""
+    out = _range_lanes(p, end)
+    want = [min(p + k, end - 1) for k in range(WIDTH)]
+    assert out[0].tolist() == want
+    assert out[1].tolist() == [1.0 if p + k < end else 0.0 for k in range(WIDTH)]
+    assert (out[1] + out[2]).tolist() == [1.0] * WIDTH

@@ -383,24 +383,3 @@ def zeros(typingctx):
     def codegen(context, builder, sig, args):
         return ir.Constant(_LV, None)
     return vec(), codegen
-
-
-@intrinsic
-def put(typingctx, arr, row, v):
-    """arr[row, :] = the lanes of v, in one vector store (arr: a C-contiguous (rows, WIDTH)
-    float array)."""
-    if not (isinstance(arr, types.Array) and arr.ndim == 2 and arr.layout == "C"
-            and arr.dtype == types.float64 and isinstance(row, types.Integer)
-            and isinstance(v, VecType)):
-        return None
-
-    def codegen(context, builder, sig, args):
-        a = context.make_array(sig.args[0])(context, builder, args[0])
-        r = _intp(context, builder, sig.args[1], args[1])
-        ptr = cgutils.get_item_pointer2(context, builder, data=a.data,
-                                        shape=cgutils.unpack_tuple(builder, a.shape),
-                                        strides=cgutils.unpack_tuple(builder, a.strides),
-                                        layout="C", inds=[r, ir.Constant(r.type, 0)])
-        builder.store(args[2], builder.bitcast(ptr, _LV.as_pointer()), align=8)
-        return context.get_dummy_value()
-    return types.void(arr, row, v), codegen
