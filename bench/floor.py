@@ -26,7 +26,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from trubal.engine.contact import pair_contact
+from trubal.engine.contact import add_pair_force, pair_contact
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -187,16 +187,6 @@ def trubal_per_pair(threads=1):
     return rows
 
 
-@nb.njit(inline="always")
-def _add(force, i, j, fx, fy, fz):
-    force[j, 0] += fx
-    force[j, 1] += fy
-    force[j, 2] += fz
-    force[i, 0] -= fx
-    force[i, 1] -= fy
-    force[i, 2] -= fz
-
-
 @nb.njit(error_model="numpy", _nrt=False)
 def _one_at_a_time(pos, vel, angvel, radius, st, first, second, h, kl, mass, cp, lengths,
                    shs, sr, dt, force):
@@ -204,7 +194,7 @@ def _one_at_a_time(pos, vel, angvel, radius, st, first, second, h, kl, mass, cp,
     for p in range(np.uint64(0), np.uint64(first.shape[0])):
         out = pair_contact(p, pos, vel, angvel, radius, st, first, second, h, kl, 0.0, 0,
                            mass, cp, lengths, shs, sr, dt)
-        _add(force, first[p], second[p], out[1], out[2], out[3])
+        add_pair_force(force, first[p], second[p], out[1], out[2], out[3])
     return force[0, 0]
 
 
@@ -219,8 +209,8 @@ def _two_at_a_time(pos, vel, angvel, radius, st, first, second, h, kl, mass, cp,
                          mass, cp, lengths, shs, sr, dt)
         b = pair_contact(p + np.uint64(1), pos, vel, angvel, radius, st, first, second, h, kl,
                          0.0, 0, mass, cp, lengths, shs, sr, dt)
-        _add(force, first[p], second[p], a[1], a[2], a[3])
-        _add(force, first[p + 1], second[p + 1], b[1], b[2], b[3])
+        add_pair_force(force, first[p], second[p], a[1], a[2], a[3])
+        add_pair_force(force, first[p + 1], second[p + 1], b[1], b[2], b[3])
     return force[0, 0]
 
 

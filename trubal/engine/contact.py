@@ -161,6 +161,17 @@ def tally_shape(n_pairs):
     return ((n_pairs + PAIR_CHUNK - 1) // PAIR_CHUNK, N_TALLY, WIDTH)
 
 
+@nb.njit(cache=True, inline="always")
+def add_pair_force(force, i, j, fx, fy, fz):
+    """(fx, fy, fz) onto sphere j, and its opposite onto i."""
+    force[j, 0] += fx
+    force[j, 1] += fy
+    force[j, 2] += fz
+    force[i, 0] -= fx
+    force[i, 1] -= fy
+    force[i, 2] -= fz
+
+
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _share(p, touching, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, first, second, counting,
            count_next, force, moment, results):
@@ -170,15 +181,10 @@ def _share(p, touching, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, first, second,
         if touching:
             i = np.uint64(first[p])
             j = np.uint64(second[p])
-            force[j, 0] += fx
-            force[j, 1] += fy
-            force[j, 2] += fz
+            add_pair_force(force, i, j, fx, fy, fz)
             moment[j, 0] += mjx
             moment[j, 1] += mjy
             moment[j, 2] += mjz
-            force[i, 0] -= fx
-            force[i, 1] -= fy
-            force[i, 2] -= fz
             moment[i, 0] += mix
             moment[i, 1] += miy
             moment[i, 2] += miz

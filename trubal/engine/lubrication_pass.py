@@ -48,7 +48,7 @@ from ..lubrication.constants import (CAV_NONE, M_CLOSED, M_DATABASE, M_DIRECT, M
                                      work_size)
 from ..lubrication.dbkernel import similarity_lookup, thesis_lookup
 from ..lubrication.reynolds import pair_force
-from .contact import contact_pass
+from .contact import add_pair_force, contact_pass
 from .laws.kinematics import centre_velocity
 from .periodic import branch_vector
 from .squeeze_network import add_film, film_result, solve_films
@@ -378,12 +378,7 @@ def _push_pair(force, i, j, f, nx, ny, nz, dx, dy, dz, stress):
     """Force f along n on j (and -f n on i), and the stress sum ``stress`` (9 entries, row
     by row) with its F (x) d added."""
     gx, gy, gz = f * nx, f * ny, f * nz
-    force[j, 0] += gx
-    force[j, 1] += gy
-    force[j, 2] += gz
-    force[i, 0] -= gx
-    force[i, 1] -= gy
-    force[i, 2] -= gz
+    add_pair_force(force, i, j, gx, gy, gz)
     return (stress[0] + gx * dx, stress[1] + gx * dy, stress[2] + gx * dz,
             stress[3] + gy * dx, stress[4] + gy * dy, stress[5] + gy * dz,
             stress[6] + gz * dx, stress[7] + gz * dy, stress[8] + gz * dz)
