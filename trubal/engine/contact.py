@@ -33,9 +33,9 @@ from .periodic import branch_vector, minimum_image
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second, history, laws,
                  beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
-    """The contact of listed pair p for one step (a pair between blocks): updates its
-    history and returns (state, force on j (3), moment on j (3), moment on i (3), branch
-    vector (3), overlap / smaller radius) with state 0 apart, 1 sticking, 2 sliding."""
+    """The contact of listed pair p for one step, alone (lane_contacts: four at once):
+    updates its history and returns (state, force on j (3), moment on j (3), moment on i (3),
+    branch vector (3), overlap / smaller radius) with state 0 apart, 1 sticking, 2 sliding."""
     i = np.uint64(first[p])
     j = np.uint64(second[p])
     dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)

@@ -212,7 +212,7 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
     status = STATUS_DONE
     while steps < max_steps:
         if serial:
-            force[:, :] = 0.0     # (the block pass clears each block's spheres itself)
+            force[:, :] = 0.0     # (the threaded pass sets each sphere's sums itself)
             moment[:, :] = 0.0
         stress_sum[:, :] = 0.0
         shear_step = cell_scalars[CELL_SHEAR_STEP]
