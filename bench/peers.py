@@ -363,6 +363,19 @@ def prime_trubal(sav, threads, cycles=PRIME_CYCLES):
                        env=dict(os.environ, NUMBA_NUM_THREADS=str(threads)))
 
 
+def steadiest(runs):
+    """The figure of a code's rounds at one size and thread count: the best round for a code
+    that times its own steps; for trubal, whose figure is the difference of a long and a short
+    run's walls, the shortest long wall less the shortest short one (the best difference would
+    keep a round whose short run alone was slowed, which inflates it)."""
+    if all("wall_total" in r and "wall_warm" in r for r in runs):
+        spent = min(r["wall_total"] for r in runs) - min(r["wall_warm"] for r in runs)
+        if spent > 0.0:
+            r = runs[0]
+            return r["particle_steps_per_s"] * r["seconds"] / spent
+    return max(r["particle_steps_per_s"] for r in runs)
+
+
 # ----- the run -----------------------------------------------------------------------------
 def machine():
     info = {"model": None, "cores": os.cpu_count()}
@@ -459,8 +472,9 @@ def table_lines(res):
     codes = [c for c in CODES if c in res["codes"]]
     head = (f"{'N':>7s} {'threads':>7s} " + " ".join(f"{LABELS[c]:>10s}" for c in codes)
             + f" {'trubal/LAMMPS':>14s} {'rounds':>6s}")
-    lines = [f"M particle-steps/s, best of {res['n']} rounds (interleaved); machine: "
-             f"{res['machine']['model']}, {res['machine']['cores']} cores", head]
+    machine = f"{res['machine']['model']}, {res['machine']['cores']} cores"
+    lines = [f"M particle-steps/s, best of {res['n']} rounds (interleaved; trubal: its "
+             f"shortest walls); machine: {machine}", head]
     for row in res["table"]:
         cells = []
         for c in codes:
@@ -561,9 +575,10 @@ def main(argv=None):
         for t in threads:
             row = {"N": n, "threads": t}
             for code in codes:
-                got = [r["particle_steps_per_s"] for r in res["runs"]
-                       if r["code"] == code and r["N"] == n and r["threads"] == t]
-                row[code] = max(got) if got else None
+                runs = [r for r in res["runs"]
+                        if r["code"] == code and r["N"] == n and r["threads"] == t]
+                got = [r["particle_steps_per_s"] for r in runs]
+                row[code] = steadiest(runs) if got else None
                 row[code + "_all"] = got
             res["table"].append(row)
     res["wall_s"] = time.perf_counter() - t_all
