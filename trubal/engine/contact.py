@@ -132,7 +132,6 @@ def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
     return 2 if sliding else 1
 
 
-
 # ----- the pass over the list -------------------------------------------------------------
 # The list is cut into PAIR_CHUNKs of listed pairs, fixed by the list alone.  Each chunk is
 # computed by one thread, WIDTH pairs at a time (the lanes start on the chunk's first pair),
@@ -143,8 +142,8 @@ PAIR_CHUNK = 256     # listed pairs per tally (a multiple of lanes.WIDTH)
 # The stress needs only the symmetric part of sum F (x) d (the step loop takes
 # -(S + S^T) / 2V): six sums, the diagonal and, off it, the sums of both orders (fx dy + fy dx).
 N_STRESS = 6
-T_CONTACTS, T_SLIDING, T_WORST = 6, 7, 8
-N_TALLY = 9
+T_CONTACTS, T_SLIDING, T_WORST = N_STRESS, N_STRESS + 1, N_STRESS + 2
+N_TALLY = N_STRESS + 3
 # The spheres' sums: a sphere's force and moment add its pairs in list order (those in which
 # it is the second sphere come first, as every pair's second sphere lies after its first).  The
 # serial pass adds each contact to both spheres as it goes; the threads' pass keeps each pair's
@@ -153,6 +152,12 @@ N_TALLY = 9
 R_MOMENT_J, R_MOMENT_I, R_TOUCHING = 3, 6, 9    # after the force on j (3)
 N_RESULT = 10
 CHUNK = 64      # spheres per kinetic-energy sum in motion (the threads' blocks are cut on it)
+
+
+@nb.njit(cache=True, inline="always")
+def stress_terms(fx, fy, fz, dx, dy, dz):
+    """A contact's terms of the N_STRESS sums of F (x) d (floats, or lanes vectors)."""
+    return (fx * dx, fy * dy, fz * dz, fx * dy + fy * dx, fx * dz + fz * dx, fy * dz + fz * dy)
 
 
 @nb.njit(cache=True)
@@ -231,12 +236,13 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                 tx = sel(touch, fx, 0.0)
                 ty = sel(touch, fy, 0.0)
                 tz = sel(touch, fz, 0.0)
-                s00 += tx * dx
-                s11 += ty * dy
-                s22 += tz * dz
-                s01 += tx * dy + ty * dx
-                s02 += tx * dz + tz * dx
-                s12 += ty * dz + tz * dy
+                e00, e11, e22, e01, e02, e12 = stress_terms(tx, ty, tz, dx, dy, dz)
+                s00 += e00
+                s11 += e11
+                s22 += e22
+                s01 += e01
+                s02 += e02
+                s12 += e12
                 n_c += sel(touch, 1.0, 0.0)
                 n_s += sel(touch & slid, 1.0, 0.0)
                 ratio = overlap / sel(rj < ri, rj, ri)
@@ -267,12 +273,9 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                 if state != 0:
                     # the tallies of the lane this pair would have had
                     k = (p - lo) % np.uint64(WIDTH)
-                    tally[c, 0, k] += fx1 * dx1
-                    tally[c, 1, k] += fy1 * dy1
-                    tally[c, 2, k] += fz1 * dz1
-                    tally[c, 3, k] += fx1 * dy1 + fy1 * dx1
-                    tally[c, 4, k] += fx1 * dz1 + fz1 * dx1
-                    tally[c, 5, k] += fy1 * dz1 + fz1 * dy1
+                    terms = stress_terms(fx1, fy1, fz1, dx1, dy1, dz1)
+                    for t in range(N_STRESS):
+                        tally[c, t, k] += terms[t]
                     tally[c, T_CONTACTS, k] += 1.0
                     if state == 2:
                         tally[c, T_SLIDING, k] += 1.0
@@ -321,10 +324,11 @@ def contact_pass(pos, vel, angvel, radius, surface_type, first, second, history,
 
 
 # ----- threads --------------------------------------------------------------------------
-# Several threads share the pair chunks out evenly (pair_chunks, each pair's share into its
-# row of ``results``), then each sums the forces of a block of spheres (sphere_sums): whole
-# CHUNKs of spheres, cut evenly, so that motion moves a block's spheres on the thread that
-# has just summed them.
+# Several threads share the pair chunks (pair_chunks, each pair's share into its row of
+# ``results``), then sum the forces of the spheres (sphere_sums) in whole CHUNKs of spheres:
+# contact_pass_blocks gives each thread an even share of both (chunk_share, block_bounds);
+# stepper._run_blocks starts each thread on those shares and lets it take what is left of
+# another's.
 
 
 def block_bounds(n, blocks):

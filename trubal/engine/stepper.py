@@ -16,8 +16,8 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import (contact_pass, contact_pass_blocks, pair_chunks, sphere_sums,
-                      tally_totals)
+from .contact import (chunk_share, contact_pass, contact_pass_blocks, pair_chunks,
+                      sphere_sums, tally_totals)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL, ContactLaws
 from .laws.dashpots import IMPLICIT
@@ -322,13 +322,6 @@ def _take(sync, at, share, b, blocks):
     return -1
 
 
-@nb.njit(cache=True, inline="always")
-def _even_share(out, blocks, count):
-    """out[k] = the first of ``count`` chunks thread k starts on, out[blocks] = count."""
-    for k in range(blocks + 1):
-        out[k] = k * count // blocks
-
-
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threaded, count_a,
                 count_b, any_servo):
@@ -366,7 +359,9 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
     for k in range(n_sync):
         sync[k] = 0
     pair_share = np.empty(blocks + 1, np.int64)
-    _even_share(pair_share, blocks, n_pair_chunks)
+    for k in range(blocks):
+        pair_share[k] = chunk_share(k, blocks, n_pair_chunks)[0]
+    pair_share[blocks] = n_pair_chunks
     # (the sphere blocks are bounds, on whole CHUNKs)
     sphere_share = np.empty(blocks + 1, np.int64)
     for k in range(blocks + 1):
