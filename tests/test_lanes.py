@@ -15,8 +15,8 @@ import pytest
 
 from trubal.engine import laws
 from trubal.engine.contact import contact_pass, pair_contact
-from trubal.engine.lanes import (WIDTH, from_tuple, lane, lanes_below, lanes_from, lanes_upto,
-                                 sel, sqrt, take)
+from trubal.engine.lanes import (WIDTH, at, fabs, from_tuple, lane, lanes_below, lanes_from,
+                                 lanes_upto, sel, sqrt, take, trunc)
 from trubal.engine.laws import dashpots
 
 
@@ -129,7 +129,8 @@ def _expression(x, y):
     a = sqrt(x * y + 1.0) / (y - 0.5)
     a = sel(a > 1.0, a - x, -a * 2.0)
     a -= 3.0 * x
-    return sel((x > 0.0) & (y < 2.0), a, x / y)
+    a = sel((x == y) | (y > 1e300) | False, a + trunc(y), fabs(a) - trunc(x * 2.5))
+    return sel((x > 0.0) & (y < 2.0) & True, a, x / y)
 
 
 @nb.njit(error_model="numpy")
@@ -187,3 +188,15 @@ def test_the_last_lanes_of_a_range_repeat_its_last_pair_and_are_masked(p, end):
     assert out[0].tolist() == want
     assert out[1].tolist() == [1.0 if p + k < end else 0.0 for k in range(WIDTH)]
     assert (out[1] + out[2]).tolist() == [1.0] * WIDTH
+
+
+@nb.njit
+def _read_at(arr, k):
+    got = at(arr, from_tuple(k))
+    return np.array([lane(got, n) for n in range(WIDTH)])
+
+
+def test_a_read_by_whole_numbers_in_lanes_is_each_lanes_element():
+    arr = np.arange(10.0) * 1.5 - 3.0
+    k = (7.0, 0.0, 9.0, 7.0)
+    assert np.array_equal(_read_at(arr, k), arr[[7, 0, 9, 7]])

@@ -1,11 +1,17 @@
 """Lubrication in the step loop (VIScosity): stability, forces, switches, save + restart."""
 import io
 
+import numba
 import numpy as np
 import pytest
 
+from trubal.engine.laws.kinematics import centre_velocity
+from trubal.engine.lubrication_pass import entrainment
+from trubal.engine.periodic import branch_vector
 from trubal.engine.simulation import EngineError, Simulation
 from trubal.lubrication import squeeze_force
+from trubal.lubrication.closed_form import squeeze_coefficient
+from trubal.lubrication.dbkernel import similarity_lookup
 from trubal.session import Options, Session, SessionError
 from helpers import run_deck_text as run, small_deck
 
@@ -285,10 +291,76 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
         assert np.array_equal(ref[2][active], got[2][active])
 
 
+@numba.njit(error_model="numpy")
+def _database_pair_by_pair(pos, vel, angvel, radius, first, second, lengths, shear_step, rate,
+                           eta, hmax, hmin, table):
+    """The database method's phase 1 on floats, one pair at a time, from the look-up's parts:
+    (force, flagged, active) of every listed pair."""
+    n = first.shape[0]
+    out = np.zeros((n, 3))
+    for p in range(n):
+        i, j = first[p], second[p]
+        dx, dy, dz = branch_vector(pos, i, j, lengths, shear_step)
+        rr = radius[i] + radius[j]
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 > (rr + hmax) * (rr + hmax):
+            continue
+        dist = np.sqrt(d2)
+        h0 = dist - rr
+        if h0 > hmax:
+            continue
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
+                                     vel[j, 2], dx, dy, dz, rate[0], rate[1], rate[2],
+                                     2.0 * rate[3])
+        w, u = entrainment(vx, vy, vz, nx, ny, nz, radius[i], radius[j], angvel[i, 0],
+                           angvel[i, 1], angvel[i, 2], angvel[j, 0], angvel[j, 1], angvel[j, 2])
+        c = squeeze_coefficient(radius[i], radius[j], h0, 1.0, hmin)
+        f, flagged = similarity_lookup(table, radius[i], radius[j], h0, w, u, eta, hmin, c)
+        out[p, 0] = f
+        out[p, 1] = 1.0 if flagged else 0.0
+        out[p, 2] = 1.0
+    return out
+
+
+def test_database_phase_one_gives_each_pair_the_bits_of_its_look_up_alone():
+    """Phase 1 of the database method runs four pairs at a time in vector lanes; every
+    pair's force and status must be those of its look-up on floats, one pair at a time,
+    bit for bit, on a sheared sample (radii 4 and 6, gaps on both sides of HMIN and beyond
+    HMAX; spins raised on some spheres so that some pairs leave the table's velocities)."""
+    from trubal.engine.lubrication_pass import LW_HEADER, pair_forces_range
+    from trubal.lubrication.constants import P_HMAX, P_HMIN, ST_OUT_OF_TABLE
+    sim = _lubricated_sample("database")
+    s, c, cell = sim.scene.spheres, sim.scene.contacts, sim.scene.cell
+    params, work = sim._lubrication_arrays()
+    angvel = s.angular_velocity.copy()
+    angvel[::3] *= 1e4
+    npairs = c.first.shape[0]
+    assert npairs % 4 != 0 or npairs > 40
+    eta = float(sim.scene.lubrication.viscosity)
+    got = (np.empty(npairs), np.empty(npairs, np.int64), np.empty((npairs, 9)))
+    # an odd range: lanes past its end repeat its last pair
+    for lo, hi in ((0, npairs), (3, npairs - 2)):
+        pair_forces_range(lo, hi, 0, s.position, s.velocity, angvel, s.radius, c.first,
+                          c.second, cell.lengths, cell.shear_step, cell.strain_rate, eta,
+                          int(sim.scene.lubrication.method), 20, params, work, *got)
+        ref = _database_pair_by_pair(s.position, s.velocity, angvel, s.radius, c.first,
+                                     c.second, cell.lengths, cell.shear_step, cell.strain_rate,
+                                     eta, params[P_HMAX], params[P_HMIN], work[LW_HEADER:])
+        active = ref[lo:hi, 2] == 1.0
+        assert np.array_equal(got[1][lo:hi] >= 0, active)
+        assert np.array_equal(got[0][lo:hi][active], ref[lo:hi, 0][active])
+        assert np.array_equal((got[1][lo:hi][active] & ST_OUT_OF_TABLE) != 0,
+                              ref[lo:hi, 1][active] == 1.0)
+    assert 10 < active.sum() < active.shape[0]
+    assert 0 < (ref[:, 1] == 1.0).sum() < active.sum()
+
+
 def test_engine_entrainment_is_the_local_frame_formula():
     """The pass computes the entrainment speed |U| as a vector in the cell's axes; it must
     equal the look-up's formula in the pair's local frame (dbkernel.db_lookup)."""
-    from trubal.engine.lubrication_pass import _entrainment, _local_motion
+    from trubal.engine.lubrication_pass import _local_motion
     rng = np.random.default_rng(5)
     radius = np.array([10.0, 15.0])
     rate = np.array([1e-3, -2e-3, 5e-4, 3e-4])
@@ -302,6 +374,7 @@ def test_engine_entrainment_is_the_local_frame_formula():
         fr = (radius[1] - radius[0]) / radius.sum()
         uxs = radius[0] * wy1 - radius[1] * wy2 + fr * ux
         uys = -radius[0] * wx1 + radius[1] * wx2 + fr * uy
-        w2, u = _entrainment(vel, ang, radius, 0, 1, *n, *d, rate)
+        v = centre_velocity(*vel[0], *vel[1], *d, rate[0], rate[1], rate[2], 2.0 * rate[3])
+        w2, u = entrainment(*v, *n, radius[0], radius[1], *ang[0], *ang[1])
         assert w2 == pytest.approx(w, rel=1e-12, abs=1e-12)
         assert u == pytest.approx(np.hypot(uxs, uys), rel=1e-12)

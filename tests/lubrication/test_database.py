@@ -1,10 +1,14 @@
 """Database method: exact at nodes, bounded between nodes, scaling, cache."""
+import numba as nb
 import numpy as np
 import pytest
 
+from trubal.engine.lanes import WIDTH, from_tuple, lane, lanes_from, take
 from trubal.lubrication import (M_DATABASE, ST_OUT_OF_TABLE, default_params,
                                 pair_force, solve_pair)
 from trubal.lubrication import database as dbm
+from trubal.lubrication.closed_form import squeeze_coefficient
+from trubal.lubrication.dbkernel import similarity_lookup
 
 
 def test_table_shape_and_no_capped_solves(lub_db):
@@ -245,3 +249,76 @@ def test_thesis_scaling_beyond_the_tables_rotation_range_is_homogeneous(lub_db):
                                 **{axis: 0.02})
         assert st == 0, axis
         assert fast == pytest.approx(2.0 * slow, rel=1e-12), axis
+
+
+# ----- the look-up four pairs at a time (engine/lanes.py) --------------------------------
+
+@nb.njit(error_model="numpy")
+def _lookups_in_lanes(t, r1, r2, h0, w, u, eta, hmin):
+    n = r1.shape[0]
+    fz = np.empty(n)
+    flagged = np.empty(n, np.bool_)
+    for p in range(0, n, WIDTH):
+        idx = lanes_from(p)
+        a, b = from_tuple(take(r1, idx)), from_tuple(take(r2, idx))
+        h = from_tuple(take(h0, idx))
+        c = squeeze_coefficient(a, b, h, 1.0, hmin)
+        f, fl = similarity_lookup(t, a, b, h, from_tuple(take(w, idx)),
+                                  from_tuple(take(u, idx)), eta, hmin, c)
+        for k in range(WIDTH):
+            fz[p + k] = lane(f, k)
+            flagged[p + k] = lane(fl, k)
+    return fz, flagged
+
+
+@nb.njit(error_model="numpy")
+def _lookups_alone(t, r1, r2, h0, w, u, eta, hmin):
+    n = r1.shape[0]
+    fz = np.empty(n)
+    flagged = np.empty(n, np.bool_)
+    for p in range(n):
+        c = squeeze_coefficient(r1[p], r2[p], h0[p], 1.0, hmin)
+        fz[p], flagged[p] = similarity_lookup(t, r1[p], r2[p], h0[p], w[p], u[p], eta, hmin, c)
+    return fz, flagged
+
+
+def test_four_look_ups_at_once_give_each_the_bits_it_gets_alone(lub_db):
+    """The engine looks up four pairs at a time in vector lanes, every case computed and the
+    one that applies picked; each lane must hold the bits of the same look-up on floats.  The
+    states cover what picks a case: the table's own radius and others, spherical and
+    flattened films, gaps beyond both ends of the table, velocities inside the table and
+    beyond it in some lanes only (scaled by homogeneity), a separating pair, NaNs."""
+    t = lub_db.packed()
+    rng = np.random.default_rng(11)
+    n = 4000
+    r1 = rng.choice([10.0, 15.0, 4.0, 6.5], n)
+    r2 = rng.choice([10.0, 15.0, 4.0], n)
+    h0 = rng.uniform(-2.5, 1.3, n)
+    h0[rng.random(n) < 0.05] = 0.1          # hmin itself
+    h0[rng.random(n) < 0.02] = 0.0
+    w = rng.normal(0.0, 0.03, n) * np.where(rng.random(n) < 0.2, 20.0, 1.0)
+    u = np.abs(rng.normal(0.0, 0.2, n)) * np.where(rng.random(n) < 0.2, 20.0, 1.0)
+    for a in (h0, w, u):
+        a[rng.random(n) < 0.01] = np.nan
+    got = _lookups_in_lanes(t, r1, r2, h0, w, u, 0.7, 0.1)
+    ref = _lookups_alone(t, r1, r2, h0, w, u, 0.7, 0.1)
+    assert np.array_equal(got[0], ref[0], equal_nan=True)
+    assert np.array_equal(got[1], ref[1])
+    # the states do reach every case
+    hq = h0 * 0.5 * 10.0 * (r1 + r2) / (r1 * r2)
+    assert (hq < t[5]).sum() > 100 and (hq > t[6]).sum() > 100 and got[1].sum() < n
+    assert ((w < t[7]) | (w > t[8])).sum() > 100
+    assert np.sum(np.isfinite(ref[0]) & (ref[0] > 0)) > n // 4
+
+
+def test_a_state_that_is_not_a_number_reads_inside_the_table(lub_db):
+    """A NaN gap or velocity is clamped to the table's first node along its axis (and
+    flagged), so the look-up never reads outside the table, whatever the state: it gets a
+    value of the table (the step loop stops on the NaN velocity itself)."""
+    from trubal.lubrication.dbkernel import table_interp
+    t = lub_db.packed()
+    for state in ((np.nan, 0.0, 0.0, 0.0), (0.3, np.nan, 0.0, 0.0), (0.3, 0.0, np.nan, 0.0)):
+        f, clamped = table_interp(t, *state)
+        assert clamped and np.isfinite(f)
+    f, clamped = table_interp(t, 0.3, 0.0, 0.0, 0.0)
+    assert not clamped and np.isfinite(f)

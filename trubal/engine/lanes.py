@@ -252,20 +252,39 @@ for _ops, _name in (((operator.add, operator.iadd), "fadd"),
         _binary(_op, vec, lambda builder, x, y, _name=_name: getattr(builder, _name)(x, y))
 
 for _op, _code in ((operator.lt, "<"), (operator.gt, ">"), (operator.le, "<="),
-                   (operator.ge, ">=")):
+                   (operator.ge, ">="), (operator.eq, "==")):
     _binary(_op, mask, lambda builder, x, y, _code=_code: builder.fcmp_ordered(_code, x, y))
 
 
-@infer_global(operator.and_)
-class _Both(AbstractTemplate):
-    def generic(self, args, kws):
-        if len(args) == 2 and all(isinstance(a, MaskType) for a in args):
-            return signature(mask, *args)
+def _as_mask(builder, ty, value):
+    """A mask argument as it is, a bool given to every lane."""
+    if isinstance(ty, MaskType):
+        return value
+    m = ir.Constant(_LM, ir.Undefined)
+    for k in range(WIDTH):
+        m = builder.insert_element(m, value, _i32(k))
+    return m
 
 
-@lower_builtin(operator.and_, MaskType, MaskType)
-def _both(context, builder, sig, args):
-    return builder.and_(args[0], args[1])
+def _logical(op, make):
+    """op on two masks, or a mask and a bool (the bool holds in every lane or in none)."""
+    @infer_global(op)
+    class _Typed(AbstractTemplate):
+        def generic(self, args, kws):
+            if (len(args) == 2 and not kws
+                    and any(isinstance(a, MaskType) for a in args)
+                    and all(isinstance(a, (MaskType, types.Boolean)) for a in args)):
+                return signature(mask, *args)
+
+    def lower(context, builder, sig, args):
+        return make(builder, _as_mask(builder, sig.args[0], args[0]),
+                    _as_mask(builder, sig.args[1], args[1]))
+    for pair in ((MaskType, MaskType), (MaskType, types.Boolean), (types.Boolean, MaskType)):
+        lower_builtin(op, *pair)(lower)
+
+
+_logical(operator.and_, lambda builder, x, y: builder.and_(x, y))
+_logical(operator.or_, lambda builder, x, y: builder.or_(x, y))
 
 
 @infer_global(operator.invert)
@@ -300,13 +319,35 @@ def _select(typingctx, c, a, b):
     return vec(c, a, b), codegen
 
 
+def _unary_call(name):
+    """A vector intrinsic of LLVM's taking and giving one vector (llvm.<name>.v4f64)."""
+    def call(typingctx, a):
+        def codegen(context, builder, sig, args):
+            f = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_LV, [_LV]),
+                                               f"llvm.{name}.v{WIDTH}f64")
+            return builder.call(f, [args[0]])
+        return vec(a), codegen
+    call.__name__ = call.__qualname__ = f"_v{name}"
+    return intrinsic(call)
+
+
+_vsqrt = _unary_call("sqrt")
+_vtrunc = _unary_call("trunc")
+_vfabs = _unary_call("fabs")
+
+
 @intrinsic
-def _vsqrt(typingctx, a):
+def _at(typingctx, arr, k):
+    """The vector of arr[k[lane]] of a 1-D float array, k holding whole numbers (valid
+    indices)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and isinstance(k, VecType)):
+        return None
+
     def codegen(context, builder, sig, args):
-        f = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_LV, [_LV]),
-                                           f"llvm.sqrt.v{WIDTH}f64")
-        return builder.call(f, [args[0]])
-    return vec(a), codegen
+        idx = [[builder.fptosi(builder.extract_element(args[1], _i32(n)),
+                               context.get_value_type(types.intp))] for n in range(WIDTH)]
+        return _gathered(context, builder, arr, args[0], idx)
+    return vec(arr, k), codegen
 
 
 @intrinsic
@@ -342,6 +383,46 @@ def _sqrt(x):
         return lambda x: _vsqrt(x)
     if isinstance(x, types.Number):
         return lambda x: np.sqrt(x)
+
+
+def trunc(x):
+    """x rounded towards zero, as a float (np.trunc)."""
+    return np.trunc(x)
+
+
+@overload(trunc, inline="always")
+def _trunc(x):
+    if isinstance(x, VecType):
+        return lambda x: _vtrunc(x)
+    if isinstance(x, types.Float):
+        return lambda x: np.trunc(x)
+
+
+def fabs(x):
+    """|x| (abs of a float)."""
+    return abs(x)
+
+
+@overload(fabs, inline="always")
+def _fabs(x):
+    if isinstance(x, VecType):
+        return lambda x: _vfabs(x)
+    if isinstance(x, types.Float):
+        return lambda x: abs(x)
+
+
+def at(arr, k):
+    """arr[k] of a 1-D array for a float k holding a whole number; for a vector k, the vector
+    of each lane's element."""
+    return arr[int(k)]
+
+
+@overload(at, inline="always")
+def _at_overload(arr, k):
+    if isinstance(k, VecType):
+        return lambda arr, k: _at(arr, k)
+    if isinstance(k, types.Float):
+        return lambda arr, k: arr[np.intp(k)]
 
 
 def any_(c):

@@ -49,9 +49,11 @@ from ..lubrication.constants import (CAV_NONE, M_CLOSED, M_DATABASE, M_DIRECT, M
 from ..lubrication.dbkernel import similarity_lookup, thesis_lookup
 from ..lubrication.reynolds import pair_force
 from .contact import add_pair_force, contact_pass
+from .lanes import WIDTH, from_tuple, gather, lane, lanes_upto, sqrt, take
 from .laws.kinematics import centre_velocity
-from .periodic import branch_vector
+from .periodic import branch_vector, minimum_image
 from .squeeze_network import add_film, film_result, solve_films
+from .sync import atomic_add
 
 IMPLICIT_ABOVE = 0.5   # c dt / m_share above which the squeeze is integrated implicitly
 NETWORK_EXCESS = 10.0  # how far a method's force may raise a network film's c over the closed form
@@ -162,24 +164,21 @@ def _local_motion(vel, angvel, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
 
 
 @nb.njit(cache=True, inline="always")
-def _entrainment(vel, angvel, radius, i, j, nx, ny, nz, dx, dy, dz, strain_rate):
-    """(dh0/dt, |U|): the approach rate and the entrainment speed of the consistent kinematics,
+def entrainment(vx, vy, vz, nx, ny, nz, ri, rj, wix, wiy, wiz, wjx, wjy, wjz):
+    """(dh0/dt, |U|) of a pair from the relative velocity v of j's centre and the spins:
+    the approach rate and the entrainment speed of the consistent kinematics,
     U = f v_t - n x (R_i omega_i - R_j omega_j) with f = (R_j - R_i)/(R_i + R_j), the vector
-    form of the local components in dbkernel.db_lookup (no frame needs building)."""
-    vx, vy, vz = centre_velocity(vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1],
-                                 vel[j, 2], dx, dy, dz, strain_rate[0], strain_rate[1],
-                                 strain_rate[2], 2.0 * strain_rate[3])
+    form of the local components in dbkernel.db_lookup (no frame needs building).  Floats or
+    lanes vectors."""
     w = vx * nx + vy * ny + vz * nz
-    ri = radius[i]
-    rj = radius[j]
     fr = (rj - ri) / (ri + rj)
-    ox = ri * angvel[i, 0] - rj * angvel[j, 0]
-    oy = ri * angvel[i, 1] - rj * angvel[j, 1]
-    oz = ri * angvel[i, 2] - rj * angvel[j, 2]
+    ox = ri * wix - rj * wjx
+    oy = ri * wiy - rj * wjy
+    oz = ri * wiz - rj * wjz
     ux = fr * (vx - w * nx) - (ny * oz - nz * oy)
     uy = fr * (vy - w * ny) - (nz * ox - nx * oz)
     uz = fr * (vz - w * nz) - (nx * oy - ny * ox)
-    return w, np.sqrt(ux * ux + uy * uy + uz * uz)
+    return w, sqrt(ux * ux + uy * uy + uz * uz)
 
 
 @nb.njit(cache=True, inline="always")
@@ -209,33 +208,74 @@ def _closed_forces(lo, hi, pos, vel, radius, first, second, lengths, shear_step,
         _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, coef)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _table_forces(lo, hi, pos, vel, angvel, radius, first, second, lengths, shear_step,
                   strain_rate, eta, params, table, fz_out, st_out, geo):
-    """Phase 1 of the database method over pairs lo..hi: one table look-up per pair."""
+    """Phase 1 of the database method over pairs lo..hi: one table look-up per pair, four
+    pairs at a time in lanes (engine/lanes.py) for the similarity scaling, one at a time for
+    the thesis's; a lane holds the bits the pair would get alone."""
     hmax = params[P_HMAX]
     hmin = params[P_HMIN]
-    thesis = int(params[P_DB_SCALING]) == 1
-    for p in range(np.uint64(lo), np.uint64(hi)):     # (unsigned: no negative-index test)
-        near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second, lengths,
-                                                       shear_step, hmax, fz_out, st_out)
-        if not near:
-            continue
-        # the squeeze coefficient serves the look-up's radius scaling and the implicit test
-        c_unit = squeeze_coefficient(radius[i], radius[j], h0, 1.0, hmin)
-        if thesis:
+    if int(params[P_DB_SCALING]) == 1:
+        for p in range(np.uint64(lo), np.uint64(hi)):   # (unsigned: no negative-index test)
+            near, i, j, dx, dy, dz, nx, ny, nz, h0 = _pair(p, pos, radius, first, second,
+                                                           lengths, shear_step, hmax, fz_out,
+                                                           st_out)
+            if not near:
+                continue
+            c_unit = squeeze_coefficient(radius[i], radius[j], h0, 1.0, hmin)
             w, ux, uy, wx1, wy1, wx2, wy2 = _local_motion(vel, angvel, i, j, nx, ny, nz,
                                                           dx, dy, dz, strain_rate)
             fz, st = thesis_lookup(table, radius[i], radius[j], h0, w, abs(wx2 - wx1),
                                    abs(wy2 - wy1), eta, hmin)
-        else:
-            w, u = _entrainment(vel, angvel, radius, i, j, nx, ny, nz, dx, dy, dz,
-                                strain_rate)
-            fz, st = similarity_lookup(table, radius[i], radius[j], h0, w, u, eta, hmin,
-                                       c_unit)
-        fz_out[p] = fz
-        st_out[p] = st
-        _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, eta * c_unit)
+            fz_out[p] = fz
+            st_out[p] = st
+            _keep(geo, p, nx, ny, nz, dx, dy, dz, h0, w, eta * c_unit)
+        return
+    p = np.uint64(lo)
+    end = np.uint64(hi)
+    while p < end:
+        pp = lanes_upto(p, end - np.uint64(1))
+        ii = take(first, pp)
+        jj = take(second, pp)
+        dx, dy, dz = minimum_image(gather(pos, jj, 0) - gather(pos, ii, 0),
+                                   gather(pos, jj, 1) - gather(pos, ii, 1),
+                                   gather(pos, jj, 2) - gather(pos, ii, 2),
+                                   lengths[0], lengths[1], lengths[2], shear_step)
+        ri = from_tuple(take(radius, ii))
+        rj = from_tuple(take(radius, jj))
+        rr = ri + rj
+        d2 = dx * dx + dy * dy + dz * dz
+        reach = rr + hmax
+        dist = sqrt(d2)
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        h0 = dist - rr
+        # (as _pair: beyond the reach, or a gap above HMAX)
+        near = (d2 <= reach * reach) & (h0 <= hmax)
+        c_unit = squeeze_coefficient(ri, rj, h0, 1.0, hmin)
+        vx, vy, vz = centre_velocity(gather(vel, ii, 0), gather(vel, ii, 1), gather(vel, ii, 2),
+                                     gather(vel, jj, 0), gather(vel, jj, 1), gather(vel, jj, 2),
+                                     dx, dy, dz, strain_rate[0], strain_rate[1],
+                                     strain_rate[2], 2.0 * strain_rate[3])
+        w, u = entrainment(vx, vy, vz, nx, ny, nz, ri, rj, gather(angvel, ii, 0),
+                           gather(angvel, ii, 1), gather(angvel, ii, 2), gather(angvel, jj, 0),
+                           gather(angvel, jj, 1), gather(angvel, jj, 2))
+        fz, flagged = similarity_lookup(table, ri, rj, h0, w, u, eta, hmin, c_unit)
+        coef = eta * c_unit
+        for k in range(WIDTH):
+            q = p + np.uint64(k)
+            if q >= end:
+                break
+            if lane(near, k):
+                fz_out[q] = lane(fz, k)
+                st_out[q] = ST_OUT_OF_TABLE if lane(flagged, k) else ST_OK
+                _keep(geo, q, lane(nx, k), lane(ny, k), lane(nz, k), lane(dx, k), lane(dy, k),
+                      lane(dz, k), lane(h0, k), lane(w, k), lane(coef, k))
+            else:
+                st_out[q] = -1
+                fz_out[q] = 0.0
+        p += np.uint64(WIDTH)
 
 
 @nb.njit(cache=True)
@@ -321,17 +361,7 @@ def pair_forces(pos, vel, angvel, radius, first, second, lengths, shear_step, st
                           params, work, fz_out, st_out, geo)
 
 
-@nb.njit(cache=True, inline="always")
-def _contact_cost(method):
-    """Cost of a pair in the contact pass relative to one in phase 1: sets how much of phase 1
-    the lane that runs the contact pass takes on as well.  Tuned on the 300-sphere lubricated
-    triaxial (database: 0.20, 0.30, 0.40, 0.45, 0.55, 0.70 gave 4.25, 4.11, 3.97-4.01, 4.03,
-    4.15-4.17, 4.57 s; the closed form is flat from 0.7 to 1.3)."""
-    if method == M_CLOSED:
-        return 1.0
-    if method == M_DATABASE:
-        return 0.40
-    return 0.0     # a Reynolds solve costs a thousand contact pairs
+PIECE = 64    # listed pairs phase 1 hands out at a time beside the contact pass
 
 
 @nb.njit(cache=True, parallel=True)
@@ -342,18 +372,15 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
                             result):
     """The serial contact pass and phase 1 at once, on separate threads (small scenes, whose
     contact pass runs on one thread): neither reads what the other writes, so the split
-    among lanes changes nothing in the results, only the time.  Lane 0 runs the contact pass
-    and the first ``lead`` pairs of phase 1, the other lanes share the rest; ``lanes``: the
-    number of threads (at most N_CHUNKS are used).  ``result`` gets the contact pass's
-    (contacts, sliding, worst overlap)."""
+    among lanes changes nothing in the results, only the time.  Lane 0 runs the contact pass,
+    and every lane takes PIECEs of phase 1 as it comes free (an atomic counter: the cost of
+    a pair differs by method and by state, and one core of a shared machine is often slower
+    than the other); ``lanes``: the number of threads (at most N_CHUNKS are used).
+    ``result`` gets the contact pass's (contacts, sliding, worst overlap)."""
     npairs = first.shape[0]
     lanes = min(max(lanes, 1), N_CHUNKS)
-    lead = npairs
-    per = 0
-    if lanes > 1:
-        share = 1.0 - _contact_cost(method) * (lanes - 1)
-        lead = int(npairs * share / lanes) if share > 0.0 else 0
-        per = (npairs - lead + lanes - 2) // (lanes - 1)
+    pieces = (npairs + PIECE - 1) // PIECE
+    counter = np.zeros(1, np.int64)
     for lane in nb.prange(lanes):
         if lane == 0:
             n_c, n_s, worst = contact_pass(
@@ -363,14 +390,13 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
             result[0] = n_c
             result[1] = n_s
             result[2] = worst
-            lo = 0
-            hi = lead
-        else:
-            lo = min(npairs, lead + (lane - 1) * per)
-            hi = min(npairs, lo + per)
-        pair_forces_range(lo, hi, lane, pos, vel, angvel, radius, first, second, lengths,
-                          shear_step, strain_rate, eta, method, grid, params, work, fz_out,
-                          st_out, geo)
+        while True:
+            c = atomic_add(counter, 0, 1)
+            if c >= pieces:
+                break
+            pair_forces_range(c * PIECE, min(npairs, (c + 1) * PIECE), lane, pos, vel, angvel,
+                              radius, first, second, lengths, shear_step, strain_rate, eta,
+                              method, grid, params, work, fz_out, st_out, geo)
 
 
 @nb.njit(cache=True, inline="always")

@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..engine.lanes import sel
+
 
 @njit(cache=True)
 def reduced_radius(r1, r2):
@@ -58,7 +60,9 @@ def film_thickness(rr, h0, rstar, ac, hmin):
     return hmin + 0.5 * (rr - a2) / rstar
 
 
-@njit(cache=True)
+# error_model='numpy': both films are computed and one is picked, and the one not picked may
+# divide by zero (a gap of exactly 0 in the spherical formula)
+@njit(cache=True, error_model="numpy")
 def squeeze_coefficient(r1, r2, h0, eta, hmin):
     """Dashpot coefficient c = F/V of the thesis squeeze film (V > 0).
 
@@ -67,28 +71,29 @@ def squeeze_coefficient(r1, r2, h0, eta, hmin):
     Flattened film (h0 < hmin): Stefan disc of radius ac and film hmin in
     series with the spherical annulus, see docs/lubrication.md.  (Written with
     as few divisions as it takes, and without the square root of ac: the
-    lubrication pass calls it once or twice per pair and step.)
+    lubrication pass calls it once or twice per pair and step.)  Floats, or
+    lanes vectors of radii and gaps (engine/lanes.py): both films are computed
+    and the one that applies is picked, so a lane gets the bits of a float.
     """
     rsum = r1 + r2
     inv_rstar = rsum / (r1 * r2)
     r02 = 0.0625 * rsum * rsum          # r0^2 with r0 = (R1+R2)/4
-    if h0 >= hmin:
-        d = 0.5 * r02 * inv_rstar       # hb - h0
-        hb = h0 + d
-        # 6 pi eta R*^2/h0 (d/hb)^2
-        return 6.0 * math.pi * eta * d * d / (h0 * hb * hb * inv_rstar * inv_rstar)
+    d = 0.5 * r02 * inv_rstar           # hb - h0
+    hb = h0 + d
+    # 6 pi eta R*^2/h0 (d/hb)^2
+    spherical = 6.0 * math.pi * eta * d * d / (h0 * hb * hb * inv_rstar * inv_rstar)
     hf = hmin
     a2 = (hmin - h0) * (rsum + hmin) * 0.5      # ac^2 (film_geometry)
     ih = 1.0 / hf
     stefan = 1.5 * math.pi * eta * a2 * a2 * ih * ih * ih
-    if a2 >= r02:         # case (c): the whole disc is flat
-        return stefan
     d = 0.5 * (r02 - a2) * inv_rstar          # hb - hf
     ib = 1.0 / (hf + d)
     rstar = 1.0 / inv_rstar
     pc = 3.0 * eta * rstar * (ih * ih - ib * ib)
     annulus = 6.0 * math.pi * eta * rstar * rstar * d * d * ih * ib * ib
-    return annulus + math.pi * a2 * pc + stefan
+    # case (c), a2 >= r0^2: the whole disc is flat
+    flat = sel(a2 >= r02, stefan, annulus + math.pi * a2 * pc + stefan)
+    return sel(h0 >= hmin, spherical, flat)
 
 
 @njit(cache=True)

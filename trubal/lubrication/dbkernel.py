@@ -21,6 +21,8 @@ import math
 
 from numba import njit
 
+from ..engine.lanes import any_, at, fabs, sel, trunc, zero_like
+
 from .closed_form import squeeze_coefficient
 from .constants import (P_DB_SCALING, P_HMAX, P_HMIN, ST_BAD_INPUT, ST_INACTIVE, ST_OK,
                         ST_OUT_OF_TABLE)
@@ -32,66 +34,74 @@ DB_VERSION = 3.0      # layout of the packed array (not of the stored file)
 @njit(cache=True, inline="always")
 def _axis(v, lo, inv_step, cnt):
     """Where v lies on a uniform axis of cnt nodes, for the thesis interpolation: the node k
-    nearest to v, the other end m of its interval, the distance from k towards m in node
-    spacings (0 to 0.5), and whether v had to be clamped into the axis.  Branch-free in the
-    nearest-node choice (which side of the middle v falls on is random)."""
+    nearest to v, the other end m of its interval (both whole numbers, as floats), the
+    distance from k towards m in node spacings (0 to 0.5), and whether v had to be clamped
+    into the axis (a NaN is clamped to the first node, so no read leaves the table).  Floats
+    or lanes vectors; no branch (which side of the middle v falls on is random)."""
     u = (v - lo) * inv_step
-    clamped = False
-    if u < 0.0:
-        u = 0.0
-        clamped = True
-    elif u > cnt - 1.0:
-        u = cnt - 1.0
-        clamped = True
-    a = min(int(u), cnt - 2)
-    k = int(u + 0.5)
-    return k, 2 * a + 1 - k, abs(u - k), clamped
+    top = cnt - 1.0
+    inside = (u >= 0.0) & (u <= top)
+    u = sel(u >= 0.0, sel(u <= top, u, top), 0.0)
+    a = trunc(u)
+    a = sel(a > top - 1.0, top - 1.0, a)
+    k = trunc(u + 0.5)
+    return k, 2.0 * a + 1.0 - k, fabs(u - k), ~inside
 
 
 @njit(cache=True, inline="always")
 def table_interp(t, h, w, tx, ty):
     """Thesis eq. 4.27: value at the nearest node plus one-sided first-order
     corrections along each axis (towards the other end of each interval).
-    Returns (F, clamped)."""
-    nw = int(t[2])
-    nx = int(t[3])
-    ny = int(t[4])
-    h1, h2, dh, c1 = _axis(h, t[5], t[22], int(t[1]))
+    Floats or lanes vectors of states; returns (F, clamped)."""
+    nw = t[2]
+    nx = t[3]
+    ny = t[4]
+    h1, h2, dh, c1 = _axis(h, t[5], t[22], t[1])
     w1, w2, dw, c2 = _axis(w, t[7], t[23], nw)
     x1, x2, dx, c3 = _axis(tx, t[9], t[24], nx)
     y1, y2, dy, c4 = _axis(ty, t[11], t[25], ny)
     sw = nx * ny
     sh = nw * sw
+    # (whole numbers far below 2^53: exact as floats)
     k = DB_HEADER + h1 * sh + w1 * sw + x1 * ny + y1
-    f1 = t[k]
-    f = f1 + (t[k + (h2 - h1) * sh] - f1) * dh + (t[k + (w2 - w1) * sw] - f1) * dw \
-        + (t[k + (x2 - x1) * ny] - f1) * dx
-    if dy != 0.0:      # (the engine's axisymmetric look-ups sit on the node theta_y = 0)
-        f += (t[k + (y2 - y1)] - f1) * dy
-    return f, c1 or c2 or c3 or c4
+    f1 = at(t, k)
+    f = f1 + (at(t, k + (h2 - h1) * sh) - f1) * dh + (at(t, k + (w2 - w1) * sw) - f1) * dw \
+        + (at(t, k + (x2 - x1) * ny) - f1) * dx
+    # (the engine's axisymmetric look-ups sit on the node theta_y = 0: dy is 0 there)
+    f = sel(dy > 0.0, f + (at(t, k + (y2 - y1)) - f1) * dy, f)
+    return f, c1 | c2 | c3 | c4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fit_velocities(t, w, tx, ty):
     """Return lambda >= 1 such that (w, tx, ty)/lambda lies inside the table's velocity ranges.
 
     The cavitating Reynolds force is positively homogeneous of degree one in the velocities
     (the source term is linear in them and the constraint p >= 0 is a cone), so
     F(h, w, tx, ty) = lambda F(h, w/lambda, tx/lambda, ty/lambda) exactly: a state faster than
-    the table is looked up scaled into it (needs w_lo < 0 < w_hi and rotation ranges from 0)."""
-    lam = 1.0
-    if w < t[7] and t[7] < 0.0:
-        lam = max(lam, w / t[7])
-    elif w > t[8] and t[8] > 0.0:
-        lam = max(lam, w / t[8])
-    if tx > t[10] and t[10] > 0.0:
-        lam = max(lam, tx / t[10])
-    if ty > t[12] and t[12] > 0.0:
-        lam = max(lam, ty / t[12])
+    the table is looked up scaled into it (needs w_lo < 0 < w_hi and rotation ranges from 0).
+    Floats or lanes vectors."""
+    lam = zero_like(w) + 1.0
+    # (each division only where some lane needs it: w cannot lie both below t[7] < 0 and
+    # above t[8] > 0)
+    if t[7] < 0.0 and any_(w < t[7]):
+        lam = sel(w < t[7], _larger(lam, w / t[7]), lam)
+    if t[8] > 0.0 and any_(w > t[8]):
+        lam = sel(w > t[8], _larger(lam, w / t[8]), lam)
+    if t[10] > 0.0 and any_(tx > t[10]):
+        lam = sel(tx > t[10], _larger(lam, tx / t[10]), lam)
+    if t[12] > 0.0 and any_(ty > t[12]):
+        lam = sel(ty > t[12], _larger(lam, ty / t[12]), lam)
     return lam
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _larger(a, b):
+    """max(a, b) as Python's max takes it: a unless b is larger."""
+    return sel(b > a, b, a)
+
+
+@njit(cache=True, error_model="numpy")
 def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
     """Normal force from the packed table t for a pair given in its local frame (z on the
     line of centres, sphere 1 to sphere 2); returns (fz, status).
@@ -113,20 +123,23 @@ def db_lookup(t, r1, r2, h0, w, ux, uy, wx1, wy1, wx2, wy2, eta, params):
     fr = (r2 - r1) / (r1 + r2)
     uxs = r1 * wy1 - r2 * wy2 + fr * ux
     uys = -r1 * wx1 + r2 * wx2 + fr * uy
-    return similarity_lookup(t, r1, r2, h0, w, math.sqrt(uxs * uxs + uys * uys), eta,
-                             params[P_HMIN], -1.0)
+    hmin = params[P_HMIN]
+    fz, flagged = similarity_lookup(t, r1, r2, h0, w, math.sqrt(uxs * uxs + uys * uys), eta,
+                                    hmin, squeeze_coefficient(r1, r2, h0, 1.0, hmin))
+    return fz, (ST_OUT_OF_TABLE if flagged else ST_OK)
 
 
 @njit(cache=True, inline="always")
 def _interpolate_scaled(t, hq, w, tx, ty):
     """The table at (hq, w, tx, ty), velocities beyond its ranges scaled into it exactly
-    (:func:`fit_velocities`); returns (F, clamped)."""
+    (:func:`fit_velocities`; within them lambda = 1, and scaling by it would change no bit);
+    returns (F, clamped)."""
     lam = fit_velocities(t, w, tx, ty)
-    if lam == 1.0:
-        return table_interp(t, hq, w, tx, ty)
-    inv = 1.0 / lam
-    f, cl = table_interp(t, hq, w * inv, tx * inv, ty * inv)
-    return lam * f, cl
+    if any_(lam > 1.0):     # (rare: the table covers the usual velocities)
+        inv = 1.0 / lam
+        f, cl = table_interp(t, hq, w * inv, tx * inv, ty * inv)
+        return lam * f, cl
+    return table_interp(t, hq, w, tx, ty)
 
 
 @njit(cache=True, inline="always")
@@ -135,49 +148,44 @@ def similarity_lookup(t, r1, r2, h0, w, u, eta, hmin, c_unit):
     by C = c(R1,R2,h0)/c(R_ref,R_ref,h0/s), the ratio of the closed-form squeeze
     coefficients (C = s exactly for equal radii on a spherical film, where the cavitating
     Reynolds force is self-similar).  ``u``: the entrainment speed |U|.  ``c_unit``: the
-    pair's squeeze coefficient at unit viscosity where the caller has it, else negative.
+    pair's squeeze coefficient at unit viscosity (closed_form.squeeze_coefficient).
 
     The film is axisymmetric about the line of centres, so the force depends on |U| and not
     on its direction: the look-up takes the pair's local x axis along U (the reference pair
     then spins about one table axis only, theta_y = 0), which makes it independent of how a
     frame is chosen about the line of centres.  A gap outside the table's range gets the
     closed-form squeeze force (exact for pure approach; the lift of sliding and rolling is
-    left out) and the status bit ST_OUT_OF_TABLE.
+    left out), flagged.  Floats or lanes vectors (every case is computed and the one that
+    applies picked); returns (fz, flagged: outside the table or clamped into it).
     """
     rref = t[13]
     rsum = r1 + r2
     prod = r1 * r2
     inv_s = 0.5 * rref * rsum / prod      # 1/s = R*_ref/R*
     hq = h0 * inv_s
-    if hq < t[5] or hq > t[6]:
-        if c_unit < 0.0:
-            c_unit = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
-        return (eta * c_unit * -w if w < 0.0 else 0.0), ST_OUT_OF_TABLE
-    if r1 == rref and r2 == rref:
-        c_ratio = 1.0      # the table's own pair: the two coefficients are the same number
-    elif h0 >= hmin and hq >= hmin:
-        # both films spherical: c = 6 pi eta R*^2/h (d/(h+d))^2 with d = r0^2/(2 R*), and
-        # R*^2/h0 over R*_ref^2/hq is s, so the ratio needs no full coefficient
-        da = 0.03125 * rsum * rsum * rsum / prod    # r0^2/(2 R*) with r0 = (R1+R2)/4
-        dr = 0.25 * rref
-        g = da * (hq + dr) / (dr * (h0 + da))
-        c_ratio = g * g / inv_s
-    else:
-        if c_unit < 0.0:
-            c_unit = squeeze_coefficient(r1, r2, h0, 1.0, hmin)
-        c_ratio = c_unit / squeeze_coefficient(rref, rref, hq, 1.0, hmin)
+    outside = (hq < t[5]) | (hq > t[6])
+    squeeze = sel(w < 0.0, eta * c_unit * -w, 0.0)
+    # both films spherical: c = 6 pi eta R*^2/h (d/(h+d))^2 with d = r0^2/(2 R*), and
+    # R*^2/h0 over R*_ref^2/hq is s, so the ratio needs no full coefficient
+    da = 0.03125 * rsum * rsum * rsum / prod    # r0^2/(2 R*) with r0 = (R1+R2)/4
+    dr = 0.25 * rref
+    g = da * (hq + dr) / (dr * (h0 + da))
+    c_ratio = sel((h0 >= hmin) & (hq >= hmin), g * g / inv_s,
+                  c_unit / squeeze_coefficient(rref, rref, hq, 1.0, hmin))
+    # the table's own pair: the two coefficients are the same number
+    c_ratio = sel((r1 == rref) & (r2 == rref), 1.0, c_ratio)
     f, cl = _interpolate_scaled(t, hq, w, u * t[26], 0.0)
     fz = eta * t[27] * c_ratio * f
-    if fz < 0.0:
-        fz = 0.0
-    return fz, (ST_OUT_OF_TABLE if cl else ST_OK)
+    fz = sel(fz < 0.0, 0.0, fz)
+    return sel(outside, squeeze, fz), outside | cl
 
 
 @njit(cache=True, inline="always")
 def thesis_lookup(t, r1, r2, h0, w, tx, ty, eta, hmin):
     """The thesis's scaling: look up (h0, w, tx, ty) as they are and multiply by the eq. 4.28
     factor 2.60041 (R1+R2)/20 - 1.60041 (a local fit near R = 10: it turns negative for
-    R1 + R2 < 12.3).  A gap outside the table gets the closed-form squeeze force, flagged."""
+    R1 + R2 < 12.3).  A gap outside the table gets the closed-form squeeze force, flagged.
+    One pair, floats."""
     if h0 < t[5] or h0 > t[6]:
         return (eta * squeeze_coefficient(r1, r2, h0, 1.0, hmin) * -w if w < 0.0 else 0.0), \
             ST_OUT_OF_TABLE
