@@ -1,6 +1,6 @@
 """Closed-form lubrication forces and the implicit normal-gap update.
 
-All functions are scalar ``@njit(cache=True)`` kernels, callable from numba
+All functions are ``@njit(cache=True)`` kernels, callable from numba
 code and from Python.  Conventions (see docs/lubrication.md):
 
 * ``w`` is dh0/dt, the rate of change of the surface gap (negative while the
