@@ -211,6 +211,10 @@ def test_one_parallel_loop_per_run_gives_the_bits_of_one_per_phase(scene, monkey
         assert got.scene.cycle == serial.scene.cycle == 40
         assert got.scene.cell.lengths.tolist() == serial.scene.cell.lengths.tolist()
         assert got.scene.time == serial.scene.time
+        # the strain since the list was built, which sets when it is built next: counted
+        # with each step's own strain rate, which the servo changes every step
+        assert (got.scene.contacts.strain_since_build
+                == serial.scene.contacts.strain_since_build)
     # the stats too (the kinetic energy is summed per chunk of spheres in blocks, so only
     # its rounding may differ from the serial sum)
     # (the one-loop run did run as one loop: with a thread for each block it is taken)

@@ -140,7 +140,10 @@ def _deform_cell(lengths, strain_rate, cell_scalars, dt):
     return STATUS_DONE
 
 
-@nb.njit(cache=True, inline="always")
+# (not inlined: numba's parallel loops hoist an array read out of the loop when the loop
+# writes that array only inside calls, as the servo writes the strain rate in _run_blocks, and
+# every step would then count the first step's rate)
+@nb.njit(cache=True)
 def _strain_of_step(strain_rate, dt):
     """The cell's strain in one step, as the list's reach counts it."""
     return (abs(strain_rate[0]) + abs(strain_rate[1]) + abs(strain_rate[2])
