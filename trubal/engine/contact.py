@@ -177,6 +177,17 @@ def add_pair_force(force, i, j, fx, fy, fz):
     force[i, 2] -= fz
 
 
+@nb.njit(cache=True, inline="always")
+def add_moments(moment, i, j, mjx, mjy, mjz, mix, miy, miz):
+    """A contact's moments onto spheres j and i."""
+    moment[j, 0] += mjx
+    moment[j, 1] += mjy
+    moment[j, 2] += mjz
+    moment[i, 0] += mix
+    moment[i, 1] += miy
+    moment[i, 2] += miz
+
+
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _share(p, touching, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, first, second, counting,
            count_next, force, moment, results):
@@ -187,12 +198,7 @@ def _share(p, touching, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, first, second,
             i = np.uint64(first[p])
             j = np.uint64(second[p])
             add_pair_force(force, i, j, fx, fy, fz)
-            moment[j, 0] += mjx
-            moment[j, 1] += mjy
-            moment[j, 2] += mjz
-            moment[i, 0] += mix
-            moment[i, 1] += miy
-            moment[i, 2] += miz
+            add_moments(moment, i, j, mjx, mjy, mjz, mix, miy, miz)
             if counting:
                 count_next[j] += 1
                 count_next[i] += 1
@@ -231,8 +237,8 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                     first, second, history, tables, beta, dashpot_mode, mass, count_prev,
                     lengths, shear_step, strain_rate, dt)
                 touch = lanes_below(p, hi) & ~apart
-                # (a lane apart or past the end adds +0: a sum from +0 is never -0, so
-                # adding +0 or -0 leaves it as it is)
+                # (a lane apart or past the end adds +0 to the tallies: a sum from +0 is never
+                # -0, so adding +0 or -0 leaves it as it is)
                 tx = sel(touch, fx, 0.0)
                 ty = sel(touch, fy, 0.0)
                 tz = sel(touch, fz, 0.0)
@@ -243,19 +249,51 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                 s01 += e01
                 s02 += e02
                 s12 += e12
-                n_c += sel(touch, 1.0, 0.0)
+                touched = sel(touch, 1.0, 0.0)
+                n_c += touched
                 n_s += sel(touch & slid, 1.0, 0.0)
                 ratio = overlap / sel(rj < ri, rj, ri)
                 worst = sel(touch & (ratio > worst), ratio, worst)
-                for k in range(WIDTH):
-                    q = p + np.uint64(k)
-                    if q >= hi:
-                        break
-                    state = keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
-                    _share(q, state != 0, lane(fx, k), lane(fy, k), lane(fz, k), lane(mjx, k),
-                           lane(mjy, k), lane(mjz, k), lane(mix, k), lane(miy, k),
-                           lane(miz, k), first, second, counting, count_next, force, moment,
-                           results)
+                # what each lane shares out, zeros for a lane apart or past the end: every
+                # lane is added or kept, with no branch on whether its pair touches (as likely
+                # as not); adding +0 to a sum from +0 changes no bit
+                ax, ay, az = sel(touch, mjx, 0.0), sel(touch, mjy, 0.0), sel(touch, mjz, 0.0)
+                bx, by, bz = sel(touch, mix, 0.0), sel(touch, miy, 0.0), sel(touch, miz, 0.0)
+                if results is not None:
+                    # threads: each pair's row
+                    for k in range(WIDTH):
+                        q = p + np.uint64(k)
+                        if q >= hi:
+                            break
+                        keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
+                        row = (lane(tx, k), lane(ty, k), lane(tz, k), lane(ax, k), lane(ay, k),
+                               lane(az, k), lane(bx, k), lane(by, k), lane(bz, k),
+                               lane(touched, k))
+                        for col in range(N_RESULT):
+                            results[q, col] = row[col]
+                elif not counting:
+                    # one thread: onto both spheres at once
+                    for k in range(WIDTH):
+                        q = p + np.uint64(k)
+                        if q >= hi:
+                            break
+                        keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
+                        i = np.uint64(first[q])
+                        j = np.uint64(second[q])
+                        add_pair_force(force, i, j, lane(tx, k), lane(ty, k), lane(tz, k))
+                        add_moments(moment, i, j, lane(ax, k), lane(ay, k), lane(az, k),
+                                    lane(bx, k), lane(by, k), lane(bz, k))
+                else:
+                    # (one thread, each sphere's contacts counted: the implicit dashpots)
+                    for k in range(WIDTH):
+                        q = p + np.uint64(k)
+                        if q >= hi:
+                            break
+                        state = keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
+                        _share(q, state != 0, lane(fx, k), lane(fy, k), lane(fz, k),
+                               lane(mjx, k), lane(mjy, k), lane(mjz, k), lane(mix, k),
+                               lane(miy, k), lane(miz, k), first, second, counting,
+                               count_next, force, moment, results)
                 p += np.uint64(WIDTH)
             sums = (s00, s11, s22, s01, s02, s12, n_c, n_s, worst)
             for t in range(N_TALLY):
