@@ -186,12 +186,14 @@ def test_interactive_session(tmp_path):
         child.sendline("cyclee 10")                 # a bad line: message, session goes on
         expect("not a command")
         expect("trubal>")
-        child.sendline("grid -1e-3 -1e-3 -1e-3")
+        # (slow enough that no overlap stops the run before the Ctrl-C below: at 1e-3 the
+        # sample reaches the overlap limit within a second)
+        child.sendline("grid -1e-5 -1e-5 -1e-5")
         expect("trubal>")
         child.sendline("c 100")                     # compile the kernels before timing
         expect("trubal>")
         child.sendline("c 10000000")                # far too long to wait for
-        expect("cycle")                             # the progress bar
+        expect("cycles/s")                          # the progress bar, with its rate
         child.send("\x03")                          # Ctrl-C: stop at a step boundary
         expect(r"interrupted after (\d+) of 10000000 cycles \(cycle (\d+)\)")
         stopped = int(scr.match.group(2))

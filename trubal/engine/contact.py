@@ -255,8 +255,8 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                 ratio = overlap / sel(rj < ri, rj, ri)
                 worst = sel(touch & (ratio > worst), ratio, worst)
                 # what each lane shares out, zeros for a lane apart or past the end: every
-                # lane is added or kept, with no branch on whether its pair touches (as likely
-                # as not); adding +0 to a sum from +0 changes no bit
+                # lane is added or kept, with no branch on whether its pair touches (which
+                # listed pairs do not is random); adding +0 to a sum from +0 changes no bit
                 ax, ay, az = sel(touch, mjx, 0.0), sel(touch, mjy, 0.0), sel(touch, mjz, 0.0)
                 bx, by, bz = sel(touch, mix, 0.0), sel(touch, miy, 0.0), sel(touch, miz, 0.0)
                 if results is not None:
