@@ -69,14 +69,11 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second, histo
             overlap / min(ri, rj))
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, history, tables,
-                  beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
-    """pair_contact for the lanes.WIDTH listed pairs pp (a tuple) at once, one in each lane of
-    a lanes vector, for the laws that run in lanes (laws.in_lanes: the linear springs and the
-    dashpots).  Writes no history (keep_lane does): returns (apart, slid, force on j (3),
-    moment on j (3), moment on i (3), branch vector (3), overlap, ri, rj, normal force, shear
-    force to carry (3)); a lane that is apart holds garbage."""
+@nb.njit(cache=True, inline="always")
+def lane_pairs(pp, pos, radius, first, second, lengths, shear_step):
+    """The lanes.WIDTH listed pairs pp (a tuple) in lanes: their spheres (two index tuples),
+    the branch vector from i to the nearest image of j (3), both radii and the squared
+    distance."""
     ii = take(first, pp)
     jj = take(second, pp)
     dx, dy, dz = minimum_image(gather(pos, jj, 0) - gather(pos, ii, 0),
@@ -85,7 +82,19 @@ def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, his
                                lengths[0], lengths[1], lengths[2], shear_step)
     ri = from_tuple(take(radius, ii))
     rj = from_tuple(take(radius, jj))
-    d2 = dx * dx + dy * dy + dz * dz
+    return ii, jj, dx, dy, dz, ri, rj, dx * dx + dy * dy + dz * dz
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, history, tables,
+                  beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
+    """pair_contact for the lanes.WIDTH listed pairs pp (a tuple) at once, one in each lane of
+    a lanes vector, for the laws that run in lanes (laws.in_lanes: the linear springs and the
+    dashpots).  Writes no history (keep_lane does): returns (apart, slid, force on j (3),
+    moment on j (3), moment on i (3), branch vector (3), overlap, ri, rj, normal force, shear
+    force to carry (3)); a lane that is apart holds garbage."""
+    ii, jj, dx, dy, dz, ri, rj, d2 = lane_pairs(pp, pos, radius, first, second, lengths,
+                                                shear_step)
     reach = ri + rj
     apart = d2 >= reach * reach
     dist = sqrt(d2)

@@ -373,42 +373,27 @@ def _sel(c, a, b):
         return lambda c, a, b: a if c else b
 
 
-def sqrt(x):
-    return np.sqrt(x)
+def _unary(name, scalar, vector, accepts, doc):
+    """The function ``name`` of one number, which numba compiles to ``scalar`` on a number of
+    the type ``accepts`` and to ``vector`` on a lanes vector."""
+    def function(x):
+        return scalar(x)
+    function.__name__ = function.__qualname__ = name
+    function.__doc__ = doc
+
+    @overload(function, inline="always")
+    def _typed(x):
+        if isinstance(x, VecType):
+            return lambda x: vector(x)
+        if isinstance(x, accepts):
+            return lambda x: scalar(x)
+    return function
 
 
-@overload(sqrt, inline="always")
-def _sqrt(x):
-    if isinstance(x, VecType):
-        return lambda x: _vsqrt(x)
-    if isinstance(x, types.Number):
-        return lambda x: np.sqrt(x)
-
-
-def trunc(x):
-    """x rounded towards zero, as a float (np.trunc)."""
-    return np.trunc(x)
-
-
-@overload(trunc, inline="always")
-def _trunc(x):
-    if isinstance(x, VecType):
-        return lambda x: _vtrunc(x)
-    if isinstance(x, types.Float):
-        return lambda x: np.trunc(x)
-
-
-def fabs(x):
-    """|x| (abs of a float)."""
-    return abs(x)
-
-
-@overload(fabs, inline="always")
-def _fabs(x):
-    if isinstance(x, VecType):
-        return lambda x: _vfabs(x)
-    if isinstance(x, types.Float):
-        return lambda x: abs(x)
+sqrt = _unary("sqrt", np.sqrt, _vsqrt, types.Number, "The square root (np.sqrt).")
+trunc = _unary("trunc", np.trunc, _vtrunc, types.Float,
+               "x rounded towards zero, as a float (np.trunc).")
+fabs = _unary("fabs", abs, _vfabs, types.Float, "|x| (abs of a float).")
 
 
 def at(arr, k):

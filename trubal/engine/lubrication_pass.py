@@ -48,10 +48,10 @@ from ..lubrication.constants import (CAV_NONE, M_CLOSED, M_DATABASE, M_DIRECT, M
                                      work_size)
 from ..lubrication.dbkernel import similarity_lookup, thesis_lookup
 from ..lubrication.reynolds import pair_force
-from .contact import add_pair_force, contact_pass
-from .lanes import WIDTH, from_tuple, gather, lane, lanes_upto, sqrt, take
+from .contact import add_pair_force, contact_pass, lane_pairs
+from .lanes import WIDTH, gather, lane, lanes_upto, sqrt
 from .laws.kinematics import centre_velocity
-from .periodic import branch_vector, minimum_image
+from .periodic import branch_vector
 from .squeeze_network import add_film, film_result, solve_films
 from .sync import atomic_add
 
@@ -235,17 +235,9 @@ def _table_forces(lo, hi, pos, vel, angvel, radius, first, second, lengths, shea
     p = np.uint64(lo)
     end = np.uint64(hi)
     while p < end:
-        pp = lanes_upto(p, end - np.uint64(1))
-        ii = take(first, pp)
-        jj = take(second, pp)
-        dx, dy, dz = minimum_image(gather(pos, jj, 0) - gather(pos, ii, 0),
-                                   gather(pos, jj, 1) - gather(pos, ii, 1),
-                                   gather(pos, jj, 2) - gather(pos, ii, 2),
-                                   lengths[0], lengths[1], lengths[2], shear_step)
-        ri = from_tuple(take(radius, ii))
-        rj = from_tuple(take(radius, jj))
+        ii, jj, dx, dy, dz, ri, rj, d2 = lane_pairs(lanes_upto(p, end - np.uint64(1)), pos,
+                                                    radius, first, second, lengths, shear_step)
         rr = ri + rj
-        d2 = dx * dx + dy * dy + dz * dz
         reach = rr + hmax
         dist = sqrt(d2)
         inv = 1.0 / dist
