@@ -1,9 +1,10 @@
 """Several contacts at once: a numba type for WIDTH doubles in one vector register (``vec``),
-and the few functions the contact laws need to run on either a float or a vector.
+and the few functions the contact laws and the lubrication look-up (lubrication/dbkernel.py,
+closed_form.squeeze_coefficient) need to run on either a float or a vector.
 
 The laws (laws/) are written once, over numbers: ``+ - * /``, comparisons, ``sel`` for a value
-picked by a condition (both sides computed), ``sqrt``, ``any_`` for a branch taken when any
-lane needs it.  Given floats they compile to the scalar code the passes always ran; given vectors
+picked by a condition (both sides computed), ``sqrt``, ``trunc``, ``fabs``, ``at`` (a table read
+by a whole number held as a float), ``any_`` for a branch taken when any lane needs it.  Given floats they compile to the scalar code the passes always ran; given vectors
 to packed AVX instructions on WIDTH contacts (contact.lane_contacts).  Each lane does the IEEE
 operations of the scalar code in the same order and nothing is fused (no fastmath), so a
 contact gets the same bits in a lane as alone.
