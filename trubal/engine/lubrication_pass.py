@@ -372,7 +372,10 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
     npairs = first.shape[0]
     lanes = min(max(lanes, 1), N_CHUNKS)
     pieces = (npairs + PIECE - 1) // PIECE
-    counter = np.zeros(1, np.int64)
+    # (np.empty and a plain store: np.zeros here would be a parallel loop of its own, another
+    # start of the threads every step)
+    counter = np.empty(1, np.int64)
+    counter[0] = 0
     for lane in nb.prange(lanes):
         if lane == 0:
             n_c, n_s, worst = contact_pass(

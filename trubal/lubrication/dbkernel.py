@@ -40,12 +40,13 @@ def _axis(v, lo, inv_step, cnt):
     or lanes vectors; no branch (which side of the middle v falls on is random)."""
     u = (v - lo) * inv_step
     top = cnt - 1.0
-    inside = (u >= 0.0) & (u <= top)
-    u = sel(u >= 0.0, sel(u <= top, u, top), 0.0)
+    above_first = u >= 0.0          # (both false for a NaN)
+    below_last = u <= top
+    u = sel(above_first, sel(below_last, u, top), 0.0)
     a = trunc(u)
     a = sel(a > top - 1.0, top - 1.0, a)
     k = trunc(u + 0.5)
-    return k, 2.0 * a + 1.0 - k, fabs(u - k), ~inside
+    return k, 2.0 * a + 1.0 - k, fabs(u - k), ~(above_first & below_last)
 
 
 @njit(cache=True, inline="always")
