@@ -253,8 +253,9 @@ def pass_variants(name="3000"):
         h = history.copy()
         force, moment, stress = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((3, 3))
         counts = np.zeros(n, np.int64)
+        start = np.searchsorted(first, np.arange(n + 1))
         return lambda: contact_pass(s.position, s.velocity, s.angular_velocity, s.radius,
-                                    s.surface_type, first, second, h, kl, 0.0, 0, s.mass,
+                                    s.surface_type, start, first, second, h, kl, 0.0, 0, s.mass,
                                     counts, counts, cell.lengths, cell.shear_step,
                                     cell.strain_rate, 1e-3, force, moment, stress)
 

@@ -109,9 +109,10 @@ def test_four_contacts_at_once_give_each_the_bits_it_gets_alone(beta, mode):
                         m_ref)
     h = history.copy()
     f, m = np.zeros((n, 3)), np.zeros((n, 3))
-    out = contact_pass(pos, vel, angvel, radius, surface_type, first, second, h, kl, beta, mode,
-                       mass, count_prev, np.zeros(n, np.int64), lengths, shear_step,
-                       strain_rate, dt, f, m, np.zeros((3, 3)))
+    start = np.searchsorted(first, np.arange(n + 1))
+    out = contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, h, kl,
+                       beta, mode, mass, count_prev, np.zeros(n, np.int64), lengths,
+                       shear_step, strain_rate, dt, f, m, np.zeros((3, 3)))
     assert (out[0], out[1]) == ref
     # the scene has what the lanes must get right
     apart = h_ref[:, laws.NORMAL] == 0.0

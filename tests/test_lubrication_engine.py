@@ -265,9 +265,9 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
     none = np.zeros(0, np.int64)
 
     def contact_args():
-        return (s.position, s.velocity, s.angular_velocity, s.radius, s.surface_type, c.first,
-                c.second, c.history.copy(), laws.kernel_laws(mat.tables, None), 0.0, 0, s.mass,
-                none, none, cell.lengths, cell.shear_step, cell.strain_rate, dt,
+        return (s.position, s.velocity, s.angular_velocity, s.radius, s.surface_type, c.start,
+                c.first, c.second, c.history.copy(), laws.kernel_laws(mat.tables, None), 0.0,
+                0, s.mass, none, none, cell.lengths, cell.shear_step, cell.strain_rate, dt,
                 np.zeros_like(s.force), np.zeros_like(s.moment), np.zeros((3, 3)))
 
     lub_args = (float(lub.viscosity), int(lub.method), int(lub.grid), params)
@@ -283,7 +283,7 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
         result = np.zeros(3)
         contact_and_pair_forces(*got_c, *lub_args, work.copy(), lanes, *got, result)
         assert tuple(result) == (counts[0], counts[1], counts[2])
-        for a, b in zip(ref_c[7:8] + ref_c[18:21], got_c[7:8] + got_c[18:21]):
+        for a, b in zip(ref_c[8:9] + ref_c[19:22], got_c[8:9] + got_c[19:22]):
             assert np.array_equal(a, b)
         active = ref[1] >= 0
         assert np.array_equal(ref[1], got[1])

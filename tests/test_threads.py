@@ -347,12 +347,11 @@ def test_replay_from_the_checkpoint_gives_the_same_bits_in_blocks(scene, monkeyp
 def test_threads_share_the_pair_chunks_and_spheres_evenly(scene, blocks):
     """Each pair chunk goes to exactly one thread, the threads' counts within one of each
     other; the sphere blocks are whole CHUNKs, within one CHUNK of each other."""
-    from trubal.engine.contact import CHUNK, PAIR_CHUNK, block_bounds, chunk_share
+    from trubal.engine.contact import CHUNK, block_bounds, chunk_share
     sim = copy.deepcopy(scene)
     sim.rebuild_contacts()
-    c = sim.scene.contacts
     n = sim.scene.spheres.count
-    n_chunks = -(-c.first.shape[0] // PAIR_CHUNK)
+    n_chunks = -(-n // CHUNK)
     shares = [chunk_share(b, blocks, n_chunks) for b in range(blocks)]
     assert shares[0][0] == 0 and shares[-1][1] == n_chunks
     assert all(shares[b][1] == shares[b + 1][0] for b in range(blocks - 1))

@@ -142,25 +142,36 @@ def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
 
 
 # ----- the pass over the list -------------------------------------------------------------
-# The list is cut into PAIR_CHUNKs of listed pairs, fixed by the list alone.  Each chunk is
-# computed by one thread, WIDTH pairs at a time (the lanes start on the chunk's first pair),
-# and its tallies -- the stress sum F (x) d, the contacts, those sliding, the largest overlap --
-# are kept per chunk and lane; the chunks' tallies are then added in chunk and lane order.
-# So the tallies never depend on how the chunks are shared out among threads.
-PAIR_CHUNK = 256     # listed pairs per tally (a multiple of lanes.WIDTH)
+# The list is sorted by first sphere (start[i]..start[i + 1] are sphere i's pairs), and cut into
+# pair chunks by first sphere: pair chunk c holds the pairs of the spheres of chunk c (CHUNK
+# spheres, the chunks motion moves by), fixed by the list alone.  Each pair chunk is computed by
+# one thread, WIDTH pairs at a time (the lanes start on the chunk's first pair), and its tallies
+# -- the stress sum F (x) d, the contacts, those sliding, the largest overlap -- are kept per
+# chunk and lane; the chunks' tallies are then added in chunk and lane order.  So the tallies
+# never depend on how the chunks are shared out among threads.
+CHUNK = 64      # spheres per pair chunk, and per kinetic-energy sum in motion
 # The stress needs only the symmetric part of sum F (x) d (the step loop takes
 # -(S + S^T) / 2V): six sums, the diagonal and, off it, the sums of both orders (fx dy + fy dx).
 N_STRESS = 6
 T_CONTACTS, T_SLIDING, T_WORST = N_STRESS, N_STRESS + 1, N_STRESS + 2
 N_TALLY = N_STRESS + 3
-# The spheres' sums: a sphere's force and moment add its pairs in list order (those in which
-# it is the second sphere come first, as every pair's second sphere lies after its first).  The
-# serial pass adds each contact to both spheres as it goes; the threads' pass keeps each pair's
-# share in a row of ``results`` and then sums each sphere's rows (sphere_sums), in the same
-# order, so the bits are the same.
-R_MOMENT_J, R_MOMENT_I, R_TOUCHING = 3, 6, 9    # after the force on j (3)
-N_RESULT = 10
-CHUNK = 64      # spheres per kinetic-energy sum in motion (the threads' blocks are cut on it)
+# The spheres' sums.  A sphere's force (and moment) is its incoming sum, over the pairs in
+# which it is the second sphere, in list order, plus its outgoing sum, over its own pairs, in
+# list order, each added from zero.  A pair's second sphere lies after its first, so every
+# incoming pair of a sphere lies in an earlier pair chunk or earlier in its own: one thread
+# adds each pair's share to its second sphere as it goes, keeps the chunk's outgoing sums
+# apart (``outgoing``), and adds them onto its spheres at the chunk's end.  The threads' pass
+# keeps each pair's share of its second sphere in a row of ``results`` and sets each sphere's
+# force to its outgoing sum; sphere_sums then adds each sphere's incoming rows, in the same
+# order, in front of it: the same bits.
+R_MOMENT_J = 3       # a row: the force on j (3), the moment on j (3),
+R_TOUCHING = 6       # and, where the contacts are counted (the implicit dashpots), 1.0 or 0.0
+N_RESULT = 6         # columns without the count (result_columns)
+
+
+def result_columns(counting):
+    """The columns of the threads' ``results`` rows: R_TOUCHING too when counting."""
+    return N_RESULT + 1 if counting else N_RESULT
 
 
 @nb.njit(cache=True, inline="always")
@@ -170,9 +181,18 @@ def stress_terms(fx, fy, fz, dx, dy, dz):
 
 
 @nb.njit(cache=True)
-def tally_shape(n_pairs):
-    """The shape of the pair chunks' tallies of a list of n_pairs."""
-    return ((n_pairs + PAIR_CHUNK - 1) // PAIR_CHUNK, N_TALLY, WIDTH)
+def tally_shape(n_spheres):
+    """The shape of the pair chunks' tallies of a list over n_spheres."""
+    return ((n_spheres + CHUNK - 1) // CHUNK, N_TALLY, WIDTH)
+
+
+@nb.njit(cache=True, inline="always")
+def chunk_pairs(c, start):
+    """The listed pairs lo..hi - 1 of pair chunk c, and its spheres s_lo..s_hi - 1."""
+    n = np.uint64(start.shape[0] - 1)
+    s_lo = c * np.uint64(CHUNK)
+    s_hi = min(n, s_lo + np.uint64(CHUNK))
+    return np.uint64(start[s_lo]), np.uint64(start[s_hi]), s_lo, s_hi
 
 
 @nb.njit(cache=True, inline="always")
@@ -187,55 +207,90 @@ def add_pair_force(force, i, j, fx, fy, fz):
 
 
 @nb.njit(cache=True, inline="always")
-def add_moments(moment, i, j, mjx, mjy, mjz, mix, miy, miz):
-    """A contact's moments onto spheres j and i."""
-    moment[j, 0] += mjx
-    moment[j, 1] += mjy
-    moment[j, 2] += mjz
-    moment[i, 0] += mix
-    moment[i, 1] += miy
-    moment[i, 2] += miz
+def add_row(a, i, x, y, z):
+    """(x, y, z) onto row i of a."""
+    a[i, 0] += x
+    a[i, 1] += y
+    a[i, 2] += z
+
+
+N_OUTGOING = 6   # a sphere's outgoing sums: force, moment
+
+
+@nb.njit(cache=True, inline="always")
+def _add_outgoing(outgoing, r, fx, fy, fz, mx, my, mz):
+    """A pair's share of its first sphere, row r of the chunk's ``outgoing`` sums: -f, and its
+    moment on that sphere."""
+    outgoing[r, 0] -= fx
+    outgoing[r, 1] -= fy
+    outgoing[r, 2] -= fz
+    outgoing[r, 3] += mx
+    outgoing[r, 4] += my
+    outgoing[r, 5] += mz
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _share(p, touching, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, first, second, counting,
-           count_next, force, moment, results):
-    """Pair p's force and moments to its spheres: added to both at once (``results`` None), or
-    kept in its row of ``results`` (zeros for a pair apart)."""
+def _share(q, i, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next, force, moment,
+           results):
+    """Pair q's share of its second sphere j (+0 for a pair apart): added to it (``results``
+    None), or kept in its row of ``results``; and its contact counted for its first, i."""
     if results is None:
-        if touching:
-            i = np.uint64(first[p])
-            j = np.uint64(second[p])
-            add_pair_force(force, i, j, fx, fy, fz)
-            add_moments(moment, i, j, mjx, mjy, mjz, mix, miy, miz)
-            if counting:
-                count_next[j] += 1
-                count_next[i] += 1
-    elif touching:
-        row = (fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, 1.0)
-        for c in range(N_RESULT):
-            results[p, c] = row[c]
+        add_row(force, j, fx, fy, fz)
+        add_row(moment, j, mjx, mjy, mjz)
+        if counting:
+            count_next[j] += int(touched)
     else:
-        for c in range(N_RESULT):
-            results[p, c] = 0.0
+        results[q, 0] = fx
+        results[q, 1] = fy
+        results[q, 2] = fz
+        results[q, R_MOMENT_J] = mjx
+        results[q, R_MOMENT_J + 1] = mjy
+        results[q, R_MOMENT_J + 2] = mjz
+        if counting:
+            results[q, R_TOUCHING] = touched
+    if counting:
+        count_next[i] += int(touched)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy, sz, tx, ty, tz,
+                ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment, results,
+                outgoing):
+    """What lane_contacts gave pairs p.. (below hi) carry and share: each pair's history,
+    its share of its second sphere (_share) and of its first (_add_outgoing)."""
+    for k in range(WIDTH):
+        q = p + np.uint64(k)
+        if q >= hi:
+            break
+        keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
+        i = np.uint64(first[q])
+        kx, ky, kz = lane(tx, k), lane(ty, k), lane(tz, k)
+        _add_outgoing(outgoing, i - s_lo, kx, ky, kz, lane(bx, k), lane(by, k), lane(bz, k))
+        _share(q, i, np.uint64(second[q]), kx, ky, kz, lane(ax, k), lane(ay, k), lane(az, k),
+               lane(touched, k), counting, count_next, force, moment, results)
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
-def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, second, history,
-                laws, beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-                strain_rate, dt, force, moment, results, tally):
-    """The contacts of the listed pairs in PAIR_CHUNKs c_lo..c_hi - 1 for one step: each pair's
-    history updated, its force and moments shared out (_share), each chunk's tallies in
-    tally[chunk] (per lane; tally_shape).  Where the laws run in lanes (laws.in_lanes) the
-    pairs are computed lanes.WIDTH at a time (lane_contacts)."""
+def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first, second,
+                history, laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
+                shear_step, strain_rate, dt, force, moment, results, tally, outgoing):
+    """The contacts of the pairs of pair chunks c_lo..c_hi - 1 for one step: each pair's
+    history updated, its share of its second sphere added (``results`` None) or kept in its
+    row, and each sphere's outgoing sum added to it (``results`` None) or set in place; each
+    chunk's tallies in tally[chunk] (per lane; tally_shape); ``outgoing``: (CHUNK, N_OUTGOING)
+    scratch, the calling thread's own.  Where the laws run in lanes (laws.in_lanes) the pairs
+    are computed lanes.WIDTH at a time (lane_contacts)."""
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
-    n_pairs = np.uint64(first.shape[0])
     lanes = in_lanes(laws)
     tables = laws[0]
     # (unsigned indices spare numba's negative-index test on every array read)
     for c in range(np.uint64(c_lo), np.uint64(c_hi)):
-        lo = c * np.uint64(PAIR_CHUNK)
-        hi = min(n_pairs, lo + np.uint64(PAIR_CHUNK))
+        lo, hi, s_lo, s_hi = chunk_pairs(c, start)
+        for r in range(s_hi - s_lo):
+            for a in range(N_OUTGOING):
+                outgoing[r, a] = 0.0
+            if counting and results is not None:
+                count_next[s_lo + r] = 0
         if lanes:
             s00 = s11 = s22 = s01 = s02 = s12 = worst = n_c = n_s = zeros()
             p = lo
@@ -268,41 +323,16 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                 # listed pairs do not is random); adding +0 to a sum from +0 changes no bit
                 ax, ay, az = sel(touch, mjx, 0.0), sel(touch, mjy, 0.0), sel(touch, mjz, 0.0)
                 bx, by, bz = sel(touch, mix, 0.0), sel(touch, miy, 0.0), sel(touch, miz, 0.0)
-                if results is not None:
-                    # threads: each pair's row
-                    for k in range(WIDTH):
-                        q = p + np.uint64(k)
-                        if q >= hi:
-                            break
-                        keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
-                        row = (lane(tx, k), lane(ty, k), lane(tz, k), lane(ax, k), lane(ay, k),
-                               lane(az, k), lane(bx, k), lane(by, k), lane(bz, k),
-                               lane(touched, k))
-                        for col in range(N_RESULT):
-                            results[q, col] = row[col]
-                elif not counting:
-                    # one thread: onto both spheres at once
-                    for k in range(WIDTH):
-                        q = p + np.uint64(k)
-                        if q >= hi:
-                            break
-                        keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
-                        i = np.uint64(first[q])
-                        j = np.uint64(second[q])
-                        add_pair_force(force, i, j, lane(tx, k), lane(ty, k), lane(tz, k))
-                        add_moments(moment, i, j, lane(ax, k), lane(ay, k), lane(az, k),
-                                    lane(bx, k), lane(by, k), lane(bz, k))
+                # (the loop is written twice, counting and not: a test on `counting` in it
+                # costs the loop a fifth of its time)
+                if counting:
+                    _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy,
+                                sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, True,
+                                count_next, force, moment, results, outgoing)
                 else:
-                    # (one thread, each sphere's contacts counted: the implicit dashpots)
-                    for k in range(WIDTH):
-                        q = p + np.uint64(k)
-                        if q >= hi:
-                            break
-                        state = keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
-                        _share(q, state != 0, lane(fx, k), lane(fy, k), lane(fz, k),
-                               lane(mjx, k), lane(mjy, k), lane(mjz, k), lane(mix, k),
-                               lane(miy, k), lane(miz, k), first, second, counting,
-                               count_next, force, moment, results)
+                    _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy,
+                                sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, False,
+                                count_next, force, moment, results, outgoing)
                 p += np.uint64(WIDTH)
             sums = (s00, s11, s22, s01, s02, s12, n_c, n_s, worst)
             for t in range(N_TALLY):
@@ -328,8 +358,25 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, secon
                         tally[c, T_SLIDING, k] += 1.0
                     if r > tally[c, T_WORST, k]:
                         tally[c, T_WORST, k] = r
-                _share(p, state != 0, fx1, fy1, fz1, mjx1, mjy1, mjz1, mix1, miy1, miz1, first,
-                       second, counting, count_next, force, moment, results)
+                # (a pair apart: pair_contact's zeros)
+                i = np.uint64(first[p])
+                _add_outgoing(outgoing, i - s_lo, fx1, fy1, fz1, mix1, miy1, miz1)
+                _share(p, i, np.uint64(second[p]), fx1, fy1, fz1, mjx1, mjy1, mjz1,
+                       1.0 if state != 0 else 0.0, counting, count_next, force, moment,
+                       results)
+        # the chunk's spheres' outgoing sums: added to their incoming sums, which are whole
+        # now (every incoming pair of a sphere lies before its own), or kept in place for
+        # sphere_sums to add the incoming in front
+        for r in range(s_hi - s_lo):
+            i = s_lo + r
+            if results is None:
+                for a in range(3):
+                    force[i, a] += outgoing[r, a]
+                    moment[i, a] += outgoing[r, 3 + a]
+            else:
+                for a in range(3):
+                    force[i, a] = outgoing[r, a]
+                    moment[i, a] = outgoing[r, 3 + a]
 
 
 @nb.njit(cache=True)
@@ -356,26 +403,28 @@ def tally_totals(tally, stress_sum):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def contact_pass(pos, vel, angvel, radius, surface_type, first, second, history, laws,
+def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
                  beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
                  strain_rate, dt, force, moment, stress_sum):
-    """Accumulate contact forces and moments for one step, on one thread.  ``history``: the
+    """Accumulate contact forces and moments for one step, on one thread.  ``start``,
+    ``first``, ``second``: the pair list, sorted by first sphere (neighbors); ``history``: the
     pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws().
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
-    tally = np.zeros(tally_shape(first.shape[0]))
-    pair_chunks(0, tally.shape[0], pos, vel, angvel, radius, surface_type, first, second,
-                history, laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
-                shear_step, strain_rate, dt, force, moment, None, tally)
+    tally = np.zeros(tally_shape(start.shape[0] - 1))
+    pair_chunks(0, tally.shape[0], pos, vel, angvel, radius, surface_type, start, first,
+                second, history, laws, beta, dashpot_mode, mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, None, tally,
+                np.empty((CHUNK, N_OUTGOING)))
     return tally_totals(tally, stress_sum)
 
 
 # ----- threads --------------------------------------------------------------------------
-# Several threads share the pair chunks (pair_chunks, each pair's share into its row of
-# ``results``), then sum the forces of the spheres (sphere_sums) in whole CHUNKs of spheres:
-# contact_pass_blocks gives each thread an even share of both (chunk_share, block_bounds);
-# stepper._run_blocks starts each thread on those shares and lets it take what is left of
-# another's.
+# Several threads share the pair chunks (pair_chunks: each pair's share of its second sphere
+# into its row of ``results``), then add the incoming rows of the spheres (sphere_sums) chunk
+# by chunk: contact_pass_blocks gives each thread an even share of both (chunk_share,
+# block_bounds); stepper._run_blocks starts each thread on those shares and lets it take what
+# is left of another's.
 
 
 def block_bounds(n, blocks):
@@ -391,11 +440,12 @@ def chunk_share(b, blocks, n_chunks):
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
-def sphere_sums(lo, hi, start, incoming_start, incoming, results, counting, count_next, force,
+def sphere_sums(lo, hi, incoming_start, incoming, results, counting, count_next, force,
                 moment):
-    """The force and moment of spheres lo..hi - 1 from their pairs' rows of ``results``, in
-    the serial pass's order (the pairs in which a sphere is the second first); they replace
-    what force and moment held.  With ``counting``, count_next gets their contacts."""
+    """The force and moment of spheres lo..hi - 1: their incoming sums, from the rows of
+    ``results`` of the pairs in which each is the second sphere, in list order, added in front
+    of the outgoing sums pair_chunks left in force and moment.  With ``counting``, count_next
+    gets their incoming contacts too."""
     for i in range(np.uint64(lo), np.uint64(hi)):
         fx = fy = fz = mx = my = mz = 0.0
         touching = 0.0
@@ -407,46 +457,41 @@ def sphere_sums(lo, hi, start, incoming_start, incoming, results, counting, coun
             mx += results[p, R_MOMENT_J]
             my += results[p, R_MOMENT_J + 1]
             mz += results[p, R_MOMENT_J + 2]
-            touching += results[p, R_TOUCHING]
-        for p in range(np.uint64(start[i]), np.uint64(start[i + 1])):
-            fx -= results[p, 0]
-            fy -= results[p, 1]
-            fz -= results[p, 2]
-            mx += results[p, R_MOMENT_I]
-            my += results[p, R_MOMENT_I + 1]
-            mz += results[p, R_MOMENT_I + 2]
-            touching += results[p, R_TOUCHING]
-        force[i, 0] = fx
-        force[i, 1] = fy
-        force[i, 2] = fz
-        moment[i, 0] = mx
-        moment[i, 1] = my
-        moment[i, 2] = mz
+            if counting:
+                touching += results[p, R_TOUCHING]
+        force[i, 0] = fx + force[i, 0]
+        force[i, 1] = fy + force[i, 1]
+        force[i, 2] = fz + force[i, 2]
+        moment[i, 0] = mx + moment[i, 0]
+        moment[i, 1] = my + moment[i, 1]
+        moment[i, 2] = mz + moment[i, 2]
         if counting:
-            count_next[i] = int(touching)
+            count_next[i] += int(touching)
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def contact_pass_blocks(bounds, start, incoming_start, incoming, results, tally,
-                        pos, vel, angvel, radius, surface_type, first, second, history, laws,
-                        beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-                        strain_rate, dt, force, moment, stress_sum):
+def contact_pass_blocks(bounds, incoming_start, incoming, results, tally,
+                        pos, vel, angvel, radius, surface_type, start, first, second, history,
+                        laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
+                        shear_step, strain_rate, dt, force, moment, stress_sum):
     """contact_pass on a thread per block of ``bounds`` (block_bounds), with its bits; it sets
     force and moment (contact_pass adds to them).  ``incoming``: the pairs of each sphere as
-    second sphere, in list order (neighbors.reverse_index); ``results``: (pairs, N_RESULT)
-    scratch; ``tally``: tally_shape scratch.  Returns what contact_pass returns."""
+    second sphere, in list order (neighbors.reverse_index); ``results``: (pairs,
+    result_columns) scratch; ``tally``: tally_shape scratch.  Returns what contact_pass
+    returns."""
     blocks = bounds.shape[0] - 1
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     # (numba's parallel loops cannot take a tuple within a tuple: laws is unpacked outside
     # them and packed again inside)
     tables, hertz_arrays, roll = laws
+    outgoing = np.empty((blocks, CHUNK, N_OUTGOING))
     for b in nb.prange(blocks):
         c_lo, c_hi = chunk_share(b, blocks, tally.shape[0])
-        pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, first, second, history,
-                    ContactLaws(tables, hertz_arrays, roll), beta, dashpot_mode, mass,
+        pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first, second,
+                    history, ContactLaws(tables, hertz_arrays, roll), beta, dashpot_mode, mass,
                     count_prev, count_next, lengths, shear_step, strain_rate, dt, force,
-                    moment, results, tally)
+                    moment, results, tally, outgoing[b])
     for b in nb.prange(blocks):
-        sphere_sums(bounds[b], bounds[b + 1], start, incoming_start, incoming, results,
-                    counting, count_next, force, moment)
+        sphere_sums(bounds[b], bounds[b + 1], incoming_start, incoming, results, counting,
+                    count_next, force, moment)
     return tally_totals(tally, stress_sum)

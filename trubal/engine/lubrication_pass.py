@@ -357,9 +357,9 @@ PIECE = 64    # listed pairs phase 1 hands out at a time beside the contact pass
 
 
 @nb.njit(cache=True, parallel=True)
-def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, second, history,
-                            laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
-                            shear_step, strain_rate, dt, force, moment, stress_sum,
+def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, start, first, second,
+                            history, laws, beta, dashpot_mode, mass, count_prev, count_next,
+                            lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
                             eta, method, grid, params, work, lanes, fz_out, st_out, geo,
                             result):
     """The serial contact pass and phase 1 at once, on separate threads (small scenes, whose
@@ -379,9 +379,9 @@ def contact_and_pair_forces(pos, vel, angvel, radius, surface_type, first, secon
     for lane in nb.prange(lanes):
         if lane == 0:
             n_c, n_s, worst = contact_pass(
-                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
-                dashpot_mode, mass, count_prev, count_next, lengths, shear_step, strain_rate,
-                dt, force, moment, stress_sum)
+                pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
+                beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                strain_rate, dt, force, moment, stress_sum)
             result[0] = n_c
             result[1] = n_s
             result[2] = worst

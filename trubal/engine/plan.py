@@ -89,7 +89,7 @@ class RunPlan:
             SphereArrays(s.position, s.velocity, s.angular_velocity, s.rotation, s.radius,
                          s.mass, s.inertia, self.step_per_mass, s.surface_type, self.fixity,
                          s.force, s.moment),
-            PairArrays(c.first, c.second, c.history, c.drift),
+            PairArrays(c.start, c.first, c.second, c.history, c.drift),
             CellArrays(cell.lengths, cell.strain_rate, scene.stress),
             self.laws, self.gravity, self.lubrication, self.walls, self.threaded)
         self.synced = False

@@ -7,8 +7,9 @@ from collections import namedtuple
 SphereArrays = namedtuple("SphereArrays", (
     "position", "velocity", "angular_velocity", "rotation", "radius", "mass", "inertia",
     "step_per_mass", "surface_type", "fixity", "force", "moment"))
-# the pair list and what it carries (drift: each sphere's displacement since it was built)
-PairArrays = namedtuple("PairArrays", ("first", "second", "history", "drift"))
+# the pair list, sorted by first sphere (start: where each sphere's pairs begin), and what it
+# carries (drift: each sphere's displacement since it was built)
+PairArrays = namedtuple("PairArrays", ("start", "first", "second", "history", "drift"))
 # the cell: widths, strain rates (ed11 ed22 ed33 ed12) and the stress it measures
 CellArrays = namedtuple("CellArrays", ("lengths", "strain_rate", "stress"))
 # the pore fluid (lubrication_pass.py): lanes, the threads that share the fluid's phase 1

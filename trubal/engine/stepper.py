@@ -16,8 +16,8 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import (chunk_share, contact_pass, contact_pass_blocks, pair_chunks,
-                      sphere_sums, tally_totals)
+from .contact import (N_OUTGOING, R_TOUCHING, chunk_share, contact_pass, contact_pass_blocks,
+                      pair_chunks, sphere_sums, tally_totals)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL, ContactLaws
 from .laws.dashpots import IMPLICIT
@@ -163,7 +163,7 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
     blocks)."""
     (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
      force, moment) = spheres
-    first, second, history, drift = pairs
+    start, first, second, history, drift = pairs
     lengths, strain_rate, stress = cell
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
      skin, pair_reach, overlap_limit) = _run_settings(numbers)
@@ -189,6 +189,8 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
             if history[p, NORMAL] > 0.0:
                 count_prev[first[p]] += 1
                 count_prev[second[p]] += 1
+    if counting and threaded is not None and threaded.results.shape[1] <= R_TOUCHING:
+        return 0, STATUS_UNCARRIED      # (rows without the count: a bug in the plan)
     # a block per thread: the whole run in one parallel loop (threads meet at barriers), when
     # that loop carries every effect that is on (the None tests only spare compiling it for
     # scenes it never runs)
@@ -223,24 +225,23 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
             # the fluid's phase 1 runs beside the serial contact pass, on the other threads
             lub_eta, lub_method, lub_grid, lub_params, lub_lanes, lub_work = lubrication
             contact_and_pair_forces(
-                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
-                dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
-                lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
+                pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
+                beta, dashpot_mode, mass, count_prev, count_next,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
                 lub_geo, contact_result)
             n_c = int(contact_result[0])
             n_s = int(contact_result[1])
             worst = contact_result[2]
         elif serial:
             n_c, n_s, worst = contact_pass(
-                pos, vel, angvel, radius, surface_type, first, second, history, laws, beta,
-                dashpot_mode, mass, count_prev, count_next,
+                pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
+                beta, dashpot_mode, mass, count_prev, count_next,
                 lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
         else:
             t = threaded
             n_c, n_s, worst = contact_pass_blocks(
-                t.bounds, t.start, t.incoming_start, t.incoming, t.results, t.tally, pos, vel,
-                angvel, radius, surface_type, first, second, history, laws, beta, dashpot_mode,
+                t.bounds, t.incoming_start, t.incoming, t.results, t.tally, pos, vel, angvel,
+                radius, surface_type, start, first, second, history, laws, beta, dashpot_mode,
                 mass, count_prev, count_next, lengths, shear_step, strain_rate, dt, force,
                 moment, stress_sum)
         if counting:
@@ -341,10 +342,10 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
     takes a chunk, so the results are those of the serial passes (tests/test_threads.py)."""
     # (numba's parallel loops cannot take a tuple within a tuple: the records are unpacked
     # outside the loop, laws packed again inside)
-    bounds, start, incoming_start, incoming, results, tally, moved = threaded
+    bounds, _, incoming_start, incoming, results, tally, moved = threaded
     (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
      force, moment) = spheres
-    first, second, history, drift = pairs
+    start, first, second, history, drift = pairs
     lengths, strain_rate, stress = cell
     blocks = bounds.shape[0] - 1
     (dt, servo_gain, servo_max_rate, servo_mode, alpha, beta, dashpot_mode, has_fixity, planar,
@@ -371,6 +372,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         sphere_share[k] = (bounds[k] + CHUNK - 1) // CHUNK
     tables, hertz_arrays, roll = laws
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    outgoing = np.empty((blocks, CHUNK, N_OUTGOING))     # (each thread's own)
     for b in nb.prange(blocks):
         lead = b == 0
         block_laws = ContactLaws(tables, hertz_arrays, roll)
@@ -383,10 +385,10 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
             shear_step = cell_scalars[CELL_SHEAR_STEP]
             c = _take(sync, SYNC_NEXT, pair_share, b, blocks)
             while c >= 0:
-                pair_chunks(c, c + 1, pos, vel, angvel, radius, surface_type, first, second,
-                            history, block_laws, beta, dashpot_mode, mass, count_prev,
+                pair_chunks(c, c + 1, pos, vel, angvel, radius, surface_type, start, first,
+                            second, history, block_laws, beta, dashpot_mode, mass, count_prev,
                             count_next, lengths, shear_step, strain_rate, dt, force, moment,
-                            results, tally)
+                            results, tally, outgoing[b])
                 c = _take(sync, SYNC_NEXT, pair_share, b, blocks)
             barrier(sync, blocks)
             if lead:
@@ -412,8 +414,8 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
             while c >= 0:
                 lo = c * CHUNK
                 hi = min(n, lo + CHUNK)
-                sphere_sums(lo, hi, start, incoming_start, incoming, results, counting,
-                            count_next, force, moment)
+                sphere_sums(lo, hi, incoming_start, incoming, results, counting, count_next,
+                            force, moment)
                 if gravity is not None:
                     add_gravity(force, mass, gravity, lo, hi)
                 if status == STATUS_DONE:
