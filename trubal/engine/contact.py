@@ -323,8 +323,8 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first
                 # listed pairs do not is random); adding +0 to a sum from +0 changes no bit
                 ax, ay, az = sel(touch, mjx, 0.0), sel(touch, mjy, 0.0), sel(touch, mjz, 0.0)
                 bx, by, bz = sel(touch, mix, 0.0), sel(touch, miy, 0.0), sel(touch, miz, 0.0)
-                # (the loop is written twice, counting and not: a test on `counting` in it
-                # costs the loop a fifth of its time)
+                # (the loop is written twice, counting and not: a test on `counting` inside
+                # it made the whole pass slower; docs/performance.md)
                 if counting:
                     _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy,
                                 sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, True,
