@@ -227,7 +227,8 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
             contact_and_pair_forces(
                 pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
                 beta, dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum,
+                lub_eta, lub_method, lub_grid, lub_params, lub_work, lub_lanes, lub_fz, lub_st,
                 lub_geo, contact_result)
             n_c = int(contact_result[0])
             n_s = int(contact_result[1])
