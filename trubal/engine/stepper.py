@@ -426,7 +426,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
                         planar, lengths, shear_step)
                 c = _take(sync, SYNC_NEXT + blocks, sphere_share, b, blocks)
             if counting:
-                # this step's counts (each set by sphere_sums) become the next step's
+                # this step's counts (pair_chunks and sphere_sums set them) become the next step's
                 count_prev, count_next = count_next, count_prev
             barrier(sync, blocks)
             if status != STATUS_DONE:
