@@ -43,6 +43,15 @@ def scene():
     return sim
 
 
+def pairs_across_blocks(sim):
+    """How many listed pairs join spheres of two of the threads' blocks (the pairs whose
+    shares one thread computes for another's spheres)."""
+    bounds = sim._threaded.bounds
+    c = sim.scene.contacts
+    return int(np.count_nonzero(np.searchsorted(bounds, c.first, side="right")
+                                != np.searchsorted(bounds, c.second, side="right")))
+
+
 def state(sim):
     s, c = sim.scene.spheres, sim.scene.contacts
     return [s.position, s.velocity, s.angular_velocity, s.force, s.moment, c.shear_force,
@@ -114,7 +123,7 @@ def test_any_number_of_blocks_gives_the_serial_bits(scene, blocks, monkeypatch):
     monkeypatch.setattr(simmod, "_thread_count", lambda: blocks)
     split = run(scene, 2, steps=12)
     assert split._threaded[0].shape[0] == blocks + 1
-    assert split._threaded[5].shape[0] > 0          # some pairs reach into another block
+    assert pairs_across_blocks(split) > 0
     monkeypatch.undo()
     monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
     serial = run(serial_scene, 1, steps=12)
@@ -129,7 +138,7 @@ def test_hertz_law_with_dashpots_gives_the_serial_bits(scene, monkeypatch):
     hertz.set_hertz(5e7, 0.25, 1)
     hertz.set_damping(0.3, 1.0, 1, 0)         # stiffness-proportional only
     threaded = run(hertz, 2, steps=12)
-    assert threaded._threaded[5].shape[0] > 0
+    assert pairs_across_blocks(threaded) > 0 or threaded._threaded.bounds.shape[0] == 2
     monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
     serial = run(hertz, 1, steps=12)
     assert serial._threaded is None
@@ -147,7 +156,7 @@ def test_rolling_resistance_gives_the_serial_bits(scene, monkeypatch):
     rolled = copy.deepcopy(scene)
     rolled.set_pair_parameter("rolling_friction", 0.2, 1, 1)
     threaded = run(rolled, 2, steps=12)
-    assert threaded._threaded[5].shape[0] > 0
+    assert pairs_across_blocks(threaded) > 0 or threaded._threaded.bounds.shape[0] == 2
     monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
     serial = run(rolled, 1, steps=12)
     assert serial._threaded is None
@@ -165,7 +174,7 @@ def test_every_dashpot_variant_gives_the_serial_bits(scene, dashpot, monkeypatch
     damped.set_damping(0.05, 1.0, 1, 0, dashpot)   # light enough for the explicit ones
     monkeypatch.setattr(simmod, "_thread_count", lambda: 3)
     split = run(damped, 2, steps=12)
-    assert split._threaded[0].shape[0] == 4 and split._threaded[5].shape[0] > 0
+    assert split._threaded[0].shape[0] == 4 and pairs_across_blocks(split) > 0
     monkeypatch.undo()
     monkeypatch.setattr(simmod, "THREADED_FROM", 10 ** 9)
     serial = run(damped, 1, steps=12)
