@@ -353,16 +353,14 @@ def test_replay_from_the_checkpoint_gives_the_same_bits_in_blocks(scene, monkeyp
 
 
 @pytest.mark.parametrize("blocks", [2, 3, 4])
-def test_threads_share_the_pair_chunks_and_spheres_evenly(scene, blocks):
-    """Each pair chunk goes to exactly one thread, the threads' counts within one of each
+def test_threads_share_the_segments_and_spheres_evenly(scene, blocks):
+    """Each segment goes to exactly one thread first, the threads' counts within one of each
     other; the sphere blocks are whole CHUNKs, within one CHUNK of each other."""
-    from trubal.engine.contact import CHUNK, block_bounds, chunk_share
-    sim = copy.deepcopy(scene)
-    sim.rebuild_contacts()
-    n = sim.scene.spheres.count
-    n_chunks = -(-n // CHUNK)
-    shares = [chunk_share(b, blocks, n_chunks) for b in range(blocks)]
-    assert shares[0][0] == 0 and shares[-1][1] == n_chunks
+    from trubal.engine.contact import CHUNK, block_bounds, chunk_share, segment_count
+    n = scene.scene.spheres.count
+    n_segments = segment_count(n)
+    shares = [chunk_share(b, blocks, n_segments) for b in range(blocks)]
+    assert shares[0][0] == 0 and shares[-1][1] == n_segments
     assert all(shares[b][1] == shares[b + 1][0] for b in range(blocks - 1))
     sizes = [hi - lo for lo, hi in shares]
     assert max(sizes) - min(sizes) <= 1
@@ -370,3 +368,44 @@ def test_threads_share_the_pair_chunks_and_spheres_evenly(scene, blocks):
     assert bounds[0] == 0 and bounds[-1] == n and np.all(np.diff(bounds) > 0)
     assert np.all(bounds[:-1] % CHUNK == 0)
     assert np.diff(bounds).max() - np.diff(bounds).min() <= CHUNK
+
+
+@pytest.mark.parametrize("n", [0, 1, 999, 1000, 2999, 3000, 4000, 30000, 10 ** 6])
+def test_segments_follow_from_the_sphere_count_alone(n):
+    """A power of two of segments, at most MAX_SEGMENTS, of whole CHUNKs but the last, each
+    about SEGMENT_MIN spheres or more: one below 2 SEGMENT_MIN (no pair reaches across)."""
+    from trubal.engine.contact import (CHUNK, MAX_SEGMENTS, SEGMENT_MIN, segment_bounds,
+                                       segment_count)
+    b = segment_bounds(n)
+    k = b.shape[0] - 1
+    assert k == segment_count(n) and k & (k - 1) == 0 and 1 <= k <= MAX_SEGMENTS
+    assert b[0] == 0 and b[-1] == n and np.all(b[:-1] % CHUNK == 0)
+    assert (k == 1) == (n < 2 * SEGMENT_MIN)
+    if k > 1:
+        assert np.diff(b).min() >= SEGMENT_MIN - CHUNK      # (edges rounded to CHUNKs)
+    if n >= MAX_SEGMENTS * SEGMENT_MIN:
+        assert k == MAX_SEGMENTS
+
+
+def test_cross_rows_are_the_pairs_reaching_into_a_later_segment(scene):
+    """The rows the threads keep are for the pairs whose second sphere lies in a later
+    segment than their first, and no other (in space order a few in ten of the list),
+    numbered in list order, each listed under its second sphere."""
+    from trubal.engine.contact import cross_rows, segment_bounds
+    sim = copy.deepcopy(scene)
+    sim.sort_spheres()
+    sim.rebuild_contacts()
+    c, n = sim.scene.contacts, sim.scene.spheres.count
+    b = segment_bounds(n)
+    g1 = np.searchsorted(b, c.first, side="right") - 1
+    g2 = np.searchsorted(b, c.second, side="right") - 1
+    assert np.all(g2 >= g1)
+    cross = np.flatnonzero(g2 > g1)          # the cross pairs, in list order: row k is cross[k]
+    assert 0.0 < cross.shape[0] / c.first.shape[0] < 0.5
+    rows_before, incoming_start, incoming = cross_rows(n, c.first, c.second, b)
+    assert rows_before.tolist() == [int(np.count_nonzero(g1[cross] < g)) for g in
+                                    range(b.shape[0])]
+    for i in range(n):
+        rows = incoming[incoming_start[i]:incoming_start[i + 1]]
+        assert np.all(np.diff(rows) > 0)
+        assert np.array_equal(cross[rows], cross[c.second[cross] == i])

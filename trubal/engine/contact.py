@@ -1,10 +1,10 @@
 """The contact pass: the drivers that run the contact laws (laws/) over the pair list.
 
-One driver, pair_chunks, runs the laws over chunks of the list: laws.pair_law one pair at
+One driver, segment_pairs, runs the laws over a segment's pairs: laws.pair_law one pair at
 a time (pair_contact), or four at a time in vector lanes (lane_contacts) where the laws allow.
 It holds only what a driver must: the pair's geometry (the minimum image, the overlap), the
-reads of the spheres' arrays, the tallies, and where the forces go (both spheres at once on
-one thread; a row per pair for the threads' sphere sums).
+reads of the spheres' arrays, the tallies, and where the forces go (both spheres at once
+within a segment; a row per pair reaching into a later segment, for sphere_sums).
 Which laws act is the ``laws`` argument (laws.kernel_laws): a law the scene does not use is
 None there, and numba compiles a pass without its code.
 
@@ -142,36 +142,115 @@ def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
 
 
 # ----- the pass over the list -------------------------------------------------------------
-# The list is sorted by first sphere (start[i]..start[i + 1] are sphere i's pairs), and cut into
-# pair chunks by first sphere: pair chunk c holds the pairs of the spheres of chunk c (CHUNK
-# spheres, the chunks motion moves by), fixed by the list alone.  Each pair chunk is computed by
-# one thread, WIDTH pairs at a time (the lanes start on the chunk's first pair), and its tallies
-# -- the stress sum F (x) d, the contacts, those sliding, the largest overlap -- are kept per
-# chunk and lane; the chunks' tallies are then added in chunk and lane order.  So the tallies
-# never depend on how the chunks are shared out among threads.
-CHUNK = 64      # spheres per pair chunk, and per kinetic-energy sum in motion
+# The list is sorted by first sphere (start[i]..start[i + 1] are sphere i's pairs), and a
+# pair's second sphere lies after its first.  The spheres are cut into segments
+# (segment_bounds: runs of whole CHUNKs, how many fixed by the number of spheres alone): one
+# thread computes all the pairs of a segment's spheres, in list order.  A sphere's force (and
+# moment) is the sum of two sums, each from zero and in list order:
+#   its cross sum, over the pairs in which it is the second sphere and the first lies in an
+#   earlier segment, plus
+#   its own sum, over the other pairs it is in (those with an earlier sphere of its segment,
+#   then its own pairs).
+# The pass adds each pair's share to both its spheres at once, as they come, where both lie in
+# the segment; a cross pair's share of its second sphere goes to a row of ``results`` (the
+# cross pairs' rows follow one another in list order: cross_rows), which sphere_sums adds in
+# front of the sphere's own sum, or, without rows, into a dense sum per sphere.  In space order the segments are slabs of the cell, so
+# cross pairs are the fewer (a segment's last layer of spheres and its wrap across the cell).
+# Pair chunks, CHUNK spheres' pairs, keep the tallies -- the stress sum F (x) d, the contacts,
+# those sliding, the largest overlap -- per chunk and lane, WIDTH pairs at a time (the lanes
+# start on the chunk's first pair); the chunks' tallies are then added in chunk and lane order.
+# So no number depends on how many threads share the segments.
+CHUNK = 64           # spheres per pair chunk, and per kinetic-energy sum in motion
+SEGMENT_MIN = 500    # spheres a segment has (about) at least, where there are two or more
+MAX_SEGMENTS = 8     # (a power of two: a machine's 1, 2, 4 or 8 threads share them evenly)
 # The stress needs only the symmetric part of sum F (x) d (the step loop takes
 # -(S + S^T) / 2V): six sums, the diagonal and, off it, the sums of both orders (fx dy + fy dx).
 N_STRESS = 6
 T_CONTACTS, T_SLIDING, T_WORST = N_STRESS, N_STRESS + 1, N_STRESS + 2
 N_TALLY = N_STRESS + 3
-# The spheres' sums.  A sphere's force (and moment) is its incoming sum, over the pairs in
-# which it is the second sphere, in list order, plus its outgoing sum, over its own pairs, in
-# list order, each added from zero.  A pair's second sphere lies after its first, so every
-# incoming pair of a sphere lies in an earlier pair chunk or earlier in its own: one thread
-# adds each pair's share to its second sphere as it goes, keeps the chunk's outgoing sums
-# apart (``outgoing``), and adds them onto its spheres at the chunk's end.  The threads' pass
-# keeps each pair's share of its second sphere in a row of ``results`` and sets each sphere's
-# force to its outgoing sum; sphere_sums then adds each sphere's incoming rows, in the same
-# order, in front of it: the same bits.
-R_MOMENT_J = 3       # a row: the force on j (3), the moment on j (3),
+R_MOMENT_J = 3       # a cross pair's row: the force on j (3), the moment on j (3),
 R_TOUCHING = 6       # and, where the contacts are counted (the implicit dashpots), 1.0 or 0.0
 N_RESULT = 6         # columns without the count (result_columns)
 
 
 def result_columns(counting):
-    """The columns of the threads' ``results`` rows: R_TOUCHING too when counting."""
+    """The columns of the cross pairs' ``results`` rows: R_TOUCHING too when counting."""
     return N_RESULT + 1 if counting else N_RESULT
+
+
+@nb.njit(cache=True)
+def block_bounds(n, blocks):
+    """Sphere ranges of ``blocks`` blocks, on multiples of CHUNK, as even as they can be
+    (each edge k n / blocks rounded to the nearest CHUNK, halves up)."""
+    edges = np.empty(blocks + 1, np.int64)
+    for k in range(blocks):
+        edges[k] = min(n, (2 * k * n + blocks * CHUNK) // (2 * blocks * CHUNK) * CHUNK)
+    edges[blocks] = n
+    for k in range(1, blocks + 1):
+        edges[k] = max(edges[k], edges[k - 1])
+    return edges
+
+
+@nb.njit(cache=True)
+def segment_count(n):
+    """How many segments n spheres are cut into: the largest power of two up to MAX_SEGMENTS
+    that leaves each SEGMENT_MIN spheres or more (less at most a CHUNK: the edges are rounded
+    to whole CHUNKs); one below 2 SEGMENT_MIN."""
+    k = 1
+    while 2 * k <= MAX_SEGMENTS and n >= 2 * k * SEGMENT_MIN:
+        k *= 2
+    return k
+
+
+@nb.njit(cache=True)
+def segment_bounds(n):
+    """The segments of n spheres: segment g is spheres bounds[g]..bounds[g + 1] - 1."""
+    return block_bounds(n, segment_count(n))
+
+
+@nb.njit(cache=True)
+def cross_pairs(first, second, segments):
+    """Which listed pairs reach from their first sphere's segment into a later one."""
+    cross = np.zeros(first.shape[0], np.bool_)
+    g = 0
+    for p in range(first.shape[0]):      # (first is sorted)
+        while first[p] >= segments[g + 1]:
+            g += 1
+        cross[p] = second[p] >= segments[g + 1]
+    return cross
+
+
+@nb.njit(cache=True)
+def cross_rows(n, first, second, segments):
+    """Where the cross pairs' shares are kept: (rows_before, incoming_start, incoming), the
+    number of cross pairs before each segment's (and all of them, last), and each sphere's
+    rows, in list order (CSR: sphere i's are incoming[incoming_start[i]:incoming_start[i + 1]]).
+    The rows are numbered in list order."""
+    cross = cross_pairs(first, second, segments)
+    parts = segments.shape[0] - 1
+    rows_before = np.zeros(parts + 1, np.int64)
+    incoming_start = np.zeros(n + 1, np.int64)
+    g = 0
+    for p in range(first.shape[0]):
+        while first[p] >= segments[g + 1]:
+            g += 1
+        if cross[p]:
+            rows_before[g + 1] += 1
+            incoming_start[second[p] + 1] += 1
+    for k in range(parts):
+        rows_before[k + 1] += rows_before[k]
+    for k in range(n):
+        incoming_start[k + 1] += incoming_start[k]
+    fill = incoming_start[:-1].copy()
+    incoming = np.empty(incoming_start[n], np.int64)
+    row = 0
+    for p in range(first.shape[0]):
+        if cross[p]:
+            k = second[p]
+            incoming[fill[k]] = row
+            fill[k] += 1
+            row += 1
+    return rows_before, incoming_start, incoming
 
 
 @nb.njit(cache=True, inline="always")
@@ -184,15 +263,6 @@ def stress_terms(fx, fy, fz, dx, dy, dz):
 def tally_shape(n_spheres):
     """The shape of the pair chunks' tallies of a list over n_spheres."""
     return ((n_spheres + CHUNK - 1) // CHUNK, N_TALLY, WIDTH)
-
-
-@nb.njit(cache=True, inline="always")
-def chunk_pairs(c, start):
-    """The listed pairs lo..hi - 1 of pair chunk c, and its spheres s_lo..s_hi - 1."""
-    n = np.uint64(start.shape[0] - 1)
-    s_lo = c * np.uint64(CHUNK)
-    s_hi = min(n, s_lo + np.uint64(CHUNK))
-    return np.uint64(start[s_lo]), np.uint64(start[s_hi]), s_lo, s_hi
 
 
 @nb.njit(cache=True, inline="always")
@@ -214,83 +284,126 @@ def add_row(a, i, x, y, z):
     a[i, 2] += z
 
 
-N_OUTGOING = 6   # a sphere's outgoing sums: force, moment
-
-
-@nb.njit(cache=True, inline="always")
-def _add_outgoing(outgoing, r, fx, fy, fz, mx, my, mz):
-    """A pair's share of its first sphere, row r of the chunk's ``outgoing`` sums: -f, and its
-    moment on that sphere."""
-    outgoing[r, 0] -= fx
-    outgoing[r, 1] -= fy
-    outgoing[r, 2] -= fz
-    outgoing[r, 3] += mx
-    outgoing[r, 4] += my
-    outgoing[r, 5] += mz
-
-
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _share(q, i, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next, force, moment,
-           results):
-    """Pair q's share of its second sphere j (+0 for a pair apart): added to it (``results``
-    None), or kept in its row of ``results``; and its contact counted for its first, i."""
-    if results is None:
+def _share(q, row, i, j, seg_hi, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, touched,
+           counting, count_next, force, moment, results, dense):
+    """Pair q's shares (+0 for a pair apart): its first sphere i's, added to it; its second
+    sphere j's, added to it where j lies in the segment (below seg_hi), else kept
+    (_share_cross, in ``row``); and its contact counted.  Returns the next cross row."""
+    force[i, 0] -= fx
+    force[i, 1] -= fy
+    force[i, 2] -= fz
+    add_row(moment, i, mix, miy, miz)
+    if counting:
+        count_next[i] += int(touched)
+    if j < seg_hi:
         add_row(force, j, fx, fy, fz)
         add_row(moment, j, mjx, mjy, mjz)
         if counting:
             count_next[j] += int(touched)
-    else:
-        results[q, 0] = fx
-        results[q, 1] = fy
-        results[q, 2] = fz
-        results[q, R_MOMENT_J] = mjx
-        results[q, R_MOMENT_J + 1] = mjy
-        results[q, R_MOMENT_J + 2] = mjz
-        if counting:
-            results[q, R_TOUCHING] = touched
-    if counting:
-        count_next[i] += int(touched)
+        return row
+    return _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next,
+                        results, dense)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy, sz, tx, ty, tz,
-                ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment, results,
-                outgoing):
-    """What lane_contacts gave pairs p.. (below hi) carry and share: each pair's history,
-    its share of its second sphere (_share) and of its first (_add_outgoing)."""
-    for k in range(WIDTH):
-        q = p + np.uint64(k)
-        if q >= hi:
-            break
-        keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
-        i = np.uint64(first[q])
-        kx, ky, kz = lane(tx, k), lane(ty, k), lane(tz, k)
-        _add_outgoing(outgoing, i - s_lo, kx, ky, kz, lane(bx, k), lane(by, k), lane(bz, k))
-        _share(q, i, np.uint64(second[q]), kx, ky, kz, lane(ax, k), lane(ay, k), lane(az, k),
-               lane(touched, k), counting, count_next, force, moment, results)
+def _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next, results,
+                 dense):
+    """A cross pair's share of its second sphere j: added to j's row of ``dense``, or where
+    that has no rows, kept in row ``row`` of ``results`` (the cross pairs' rows follow one
+    another, in list order: written in a stream, not spread over a row per listed pair).
+    Returns the next row."""
+    if dense.shape[0]:
+        dense[j, 0] += fx
+        dense[j, 1] += fy
+        dense[j, 2] += fz
+        dense[j, 3] += mjx
+        dense[j, 4] += mjy
+        dense[j, 5] += mjz
+        if counting:
+            count_next[j] += int(touched)
+        return row
+    results[row, 0] = fx
+    results[row, 1] = fy
+    results[row, 2] = fz
+    results[row, R_MOMENT_J] = mjx
+    results[row, R_MOMENT_J + 1] = mjy
+    results[row, R_MOMENT_J + 2] = mjz
+    if counting:
+        results[row, R_TOUCHING] = touched
+    return row + np.uint64(1)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _keep_one(k, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz, tx,
+              ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment,
+              results, dense):
+    q = p + np.uint64(k)
+    keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
+    return _share(q, row, np.uint64(first[q]), np.uint64(second[q]), seg_hi, lane(tx, k),
+                  lane(ty, k), lane(tz, k), lane(ax, k), lane(ay, k), lane(az, k),
+                  lane(bx, k), lane(by, k), lane(bz, k), lane(touched, k), counting,
+                  count_next, force, moment, results, dense)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz, tx,
+                ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment,
+                results, dense):
+    """What lane_contacts gave pairs p.. (below hi) carry and share: each pair's history and
+    its shares of its spheres (_share), in list order; returns the next cross row.  (Written
+    out lane by lane: as a loop, numba left it rolled, each lane read back from memory.)"""
+    row = _keep_one(0, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
+                    tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
+                    moment, results, dense)
+    if p + np.uint64(1) >= hi:
+        return row
+    row = _keep_one(1, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
+                    tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
+                    moment, results, dense)
+    if p + np.uint64(2) >= hi:
+        return row
+    row = _keep_one(2, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
+                    tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
+                    moment, results, dense)
+    if p + np.uint64(3) >= hi:
+        return row
+    return _keep_one(3, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy,
+                     sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next,
+                     force, moment, results, dense)
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
-def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first, second,
-                history, laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
-                shear_step, strain_rate, dt, force, moment, results, tally, outgoing):
-    """The contacts of the pairs of pair chunks c_lo..c_hi - 1 for one step: each pair's
-    history updated, its share of its second sphere added (``results`` None) or kept in its
-    row, and each sphere's outgoing sum added to it (``results`` None) or set in place; each
-    chunk's tallies in tally[chunk] (per lane; tally_shape); ``outgoing``: (CHUNK, N_OUTGOING)
-    scratch, the calling thread's own.  Where the laws run in lanes (laws.in_lanes) the pairs
-    are computed lanes.WIDTH at a time (lane_contacts)."""
+def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first, second,
+                  history, laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
+                  shear_step, strain_rate, dt, force, moment, results, dense, tally,
+                  rows_before):
+    """The contacts of the pairs of segment g's spheres for one step: each pair's history
+    updated, the segment's spheres' own sums set in force and moment, each cross pair's share
+    of its second sphere kept in a row of ``results`` (the segment's from rows_before[g], in
+    list order), or, where ``dense`` has rows (one a
+    sphere), added to its second sphere's (the counts then go straight to count_next, which
+    the caller has set to zero); each pair
+    chunk's tallies in tally[chunk] (per lane; tally_shape).  Where the laws run in lanes
+    (laws.in_lanes) the pairs are computed lanes.WIDTH at a time (lane_contacts)."""
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     lanes = in_lanes(laws)
     tables = laws[0]
+    n = np.uint64(start.shape[0] - 1)
     # (unsigned indices spare numba's negative-index test on every array read)
-    for c in range(np.uint64(c_lo), np.uint64(c_hi)):
-        lo, hi, s_lo, s_hi = chunk_pairs(c, start)
-        for r in range(s_hi - s_lo):
-            for a in range(N_OUTGOING):
-                outgoing[r, a] = 0.0
-            if counting and results is not None:
-                count_next[s_lo + r] = 0
+    seg_lo = np.uint64(segments[g])
+    seg_hi = np.uint64(segments[g + 1])
+    row = np.uint64(0 if dense.shape[0] else rows_before[g])
+    for i in range(seg_lo, seg_hi):
+        for a in range(3):
+            force[i, a] = 0.0
+            moment[i, a] = 0.0
+        if counting and not dense.shape[0]:
+            count_next[i] = 0
+    chunk = np.uint64(CHUNK)
+    for c in range(seg_lo // chunk, (seg_hi + chunk - np.uint64(1)) // chunk):
+        lo = np.uint64(start[c * chunk])
+        hi = np.uint64(start[min(n, (c + np.uint64(1)) * chunk)])
         if lanes:
             s00 = s11 = s22 = s01 = s02 = s12 = worst = n_c = n_s = zeros()
             p = lo
@@ -326,13 +439,15 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first
                 # (the loop is written twice, counting and not: a test on `counting` inside
                 # it made the whole pass slower; docs/performance.md)
                 if counting:
-                    _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy,
-                                sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, True,
-                                count_next, force, moment, results, outgoing)
+                    row = _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid,
+                                      fn, sx, sy, sz, tx, ty, tz, ax, ay, az, bx, by, bz,
+                                      touched, True, count_next, force, moment, results,
+                                      dense)
                 else:
-                    _keep_lanes(p, hi, s_lo, first, second, history, apart, slid, fn, sx, sy,
-                                sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, False,
-                                count_next, force, moment, results, outgoing)
+                    row = _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid,
+                                      fn, sx, sy, sz, tx, ty, tz, ax, ay, az, bx, by, bz,
+                                      touched, False, count_next, force, moment, results,
+                                      dense)
                 p += np.uint64(WIDTH)
             sums = (s00, s11, s22, s01, s02, s12, n_c, n_s, worst)
             for t in range(N_TALLY):
@@ -359,24 +474,10 @@ def pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first
                     if r > tally[c, T_WORST, k]:
                         tally[c, T_WORST, k] = r
                 # (a pair apart: pair_contact's zeros)
-                i = np.uint64(first[p])
-                _add_outgoing(outgoing, i - s_lo, fx1, fy1, fz1, mix1, miy1, miz1)
-                _share(p, i, np.uint64(second[p]), fx1, fy1, fz1, mjx1, mjy1, mjz1,
-                       1.0 if state != 0 else 0.0, counting, count_next, force, moment,
-                       results)
-        # the chunk's spheres' outgoing sums: added to their incoming sums, which are whole
-        # now (every incoming pair of a sphere lies before its own), or kept in place for
-        # sphere_sums to add the incoming in front
-        for r in range(s_hi - s_lo):
-            i = s_lo + r
-            if results is None:
-                for a in range(3):
-                    force[i, a] += outgoing[r, a]
-                    moment[i, a] += outgoing[r, 3 + a]
-            else:
-                for a in range(3):
-                    force[i, a] = outgoing[r, a]
-                    moment[i, a] = outgoing[r, 3 + a]
+                row = _share(p, row, np.uint64(first[p]), np.uint64(second[p]), seg_hi, fx1,
+                             fy1, fz1, mjx1, mjy1, mjz1, mix1, miy1, miz1,
+                             1.0 if state != 0 else 0.0, counting, count_next, force, moment,
+                             results, dense)
 
 
 @nb.njit(cache=True)
@@ -402,54 +503,21 @@ def tally_totals(tally, stress_sum):
     return int(n_c), int(n_s), worst
 
 
-@nb.njit(cache=True, error_model="numpy")
-def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
-                 beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-                 strain_rate, dt, force, moment, stress_sum):
-    """Accumulate contact forces and moments for one step, on one thread.  ``start``,
-    ``first``, ``second``: the pair list, sorted by first sphere (neighbors); ``history``: the
-    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws().
-
-    Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
-    tally = np.zeros(tally_shape(start.shape[0] - 1))
-    pair_chunks(0, tally.shape[0], pos, vel, angvel, radius, surface_type, start, first,
-                second, history, laws, beta, dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, None, tally,
-                np.empty((CHUNK, N_OUTGOING)))
-    return tally_totals(tally, stress_sum)
-
-
-# ----- threads --------------------------------------------------------------------------
-# Several threads share the pair chunks (pair_chunks: each pair's share of its second sphere
-# into its row of ``results``), then add the incoming rows of the spheres (sphere_sums) chunk
-# by chunk: contact_pass_blocks gives each thread an even share of both (chunk_share,
-# block_bounds); stepper._run_blocks starts each thread on those shares and lets it take what
-# is left of another's.
-
-
-def block_bounds(n, blocks):
-    """Sphere ranges of ``blocks`` blocks, on multiples of CHUNK, as even as they can be."""
-    edges = [min(n, int(round(k * n / blocks / CHUNK)) * CHUNK) for k in range(blocks)]
-    return np.maximum.accumulate(np.array(edges + [n], np.int64))
-
-
-@nb.njit(cache=True, inline="always")
-def chunk_share(b, blocks, n_chunks):
-    """The pair chunks thread b of ``blocks`` computes."""
-    return b * n_chunks // blocks, (b + 1) * n_chunks // blocks
-
-
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
 def sphere_sums(lo, hi, incoming_start, incoming, results, counting, count_next, force,
                 moment):
-    """The force and moment of spheres lo..hi - 1: their incoming sums, from the rows of
-    ``results`` of the pairs in which each is the second sphere, in list order, added in front
-    of the outgoing sums pair_chunks left in force and moment.  With ``counting``, count_next
-    gets their incoming contacts too."""
+    """The force and moment of spheres lo..hi - 1: their cross sums, from the rows of
+    ``results`` of their cross pairs (``incoming``: each sphere's rows, in list order), added in
+    front of the own sums the pass left in force and moment.  With ``counting``, count_next
+    gets their cross pairs' contacts too."""
     for i in range(np.uint64(lo), np.uint64(hi)):
+        a = np.uint64(incoming_start[i])
+        b = np.uint64(incoming_start[i + 1])
+        if a == b:
+            continue
         fx = fy = fz = mx = my = mz = 0.0
         touching = 0.0
-        for t in range(np.uint64(incoming_start[i]), np.uint64(incoming_start[i + 1])):
+        for t in range(a, b):
             p = np.uint64(incoming[t])
             fx += results[p, 0]
             fy += results[p, 1]
@@ -469,28 +537,80 @@ def sphere_sums(lo, hi, incoming_start, incoming, results, counting, count_next,
             count_next[i] += int(touching)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
+                 beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                 strain_rate, dt, force, moment, stress_sum, buffers=None):
+    """Set every sphere's contact force and moment for one step, on one thread.  ``start``,
+    ``first``, ``second``: the pair list, sorted by first sphere (neighbors); ``history``: the
+    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws(); ``count_next``: zeros
+    where the implicit dashpots count contacts; ``buffers``: None, or the threads'
+    records.BlockBuffers, whose cross rows the pass then uses (the same bits either way).
+
+    Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
+    n = pos.shape[0]
+    tally = np.zeros(tally_shape(n))
+    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    if buffers is None:
+        segments = segment_bounds(n)
+        parts = segments.shape[0] - 1
+        dense = np.zeros((n if parts > 1 else 0, 6))
+        for g in range(parts):
+            segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
+                          second, history, laws, beta, dashpot_mode, mass, count_prev,
+                          count_next, lengths, shear_step, strain_rate, dt, force, moment,
+                          dense[:0], dense, tally, segments)
+        for i in range(dense.shape[0]):
+            for a in range(3):
+                force[i, a] = dense[i, a] + force[i, a]
+                moment[i, a] = dense[i, 3 + a] + moment[i, a]
+    else:
+        segments = buffers.segments
+        for g in range(segments.shape[0] - 1):
+            segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
+                          second, history, laws, beta, dashpot_mode, mass, count_prev,
+                          count_next, lengths, shear_step, strain_rate, dt, force, moment,
+                          buffers.results, buffers.results[:0], tally, buffers.rows_before)
+        sphere_sums(0, n, buffers.incoming_start, buffers.incoming, buffers.results, counting,
+                    count_next, force, moment)
+    return tally_totals(tally, stress_sum)
+
+
+# ----- threads --------------------------------------------------------------------------
+# Several threads share the segments (segment_pairs: each cross pair's share of its second
+# sphere into its row of ``results``), then add the cross rows of the spheres (sphere_sums)
+# chunk by chunk: contact_pass_blocks gives each thread an even share of both (chunk_share,
+# block_bounds); stepper._run_blocks starts each thread on those shares and lets it take what
+# is left of another's.
+
+
+@nb.njit(cache=True, inline="always")
+def chunk_share(b, blocks, n_chunks):
+    """The units (segments, chunks) thread b of ``blocks`` takes first."""
+    return b * n_chunks // blocks, (b + 1) * n_chunks // blocks
+
+
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def contact_pass_blocks(bounds, incoming_start, incoming, results, tally,
+def contact_pass_blocks(bounds, segments, rows_before, incoming_start, incoming, results, tally,
                         pos, vel, angvel, radius, surface_type, start, first, second, history,
                         laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
                         shear_step, strain_rate, dt, force, moment, stress_sum):
-    """contact_pass on a thread per block of ``bounds`` (block_bounds), with its bits; it sets
-    force and moment (contact_pass adds to them).  ``incoming``: the pairs of each sphere as
-    second sphere, in list order (neighbors.reverse_index); ``results``: (pairs,
-    result_columns) scratch; ``tally``: tally_shape scratch.  Returns what contact_pass
-    returns."""
+    """contact_pass on threads: the segments shared among them, then the cross sums of the
+    spheres of each block of ``bounds`` (block_bounds), with contact_pass's bits.
+    ``segments``: segment_bounds; ``rows_before``: the cross pairs before each segment's;
+    ``incoming``: each sphere's cross pairs' rows, in list order (cross_rows); ``results``:
+    (cross pairs, result_columns) scratch; ``tally``: tally_shape scratch.  Returns what
+    contact_pass returns."""
     blocks = bounds.shape[0] - 1
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     # (numba's parallel loops cannot take a tuple within a tuple: laws is unpacked outside
     # them and packed again inside)
     tables, hertz_arrays, roll = laws
-    outgoing = np.empty((blocks, CHUNK, N_OUTGOING))
-    for b in nb.prange(blocks):
-        c_lo, c_hi = chunk_share(b, blocks, tally.shape[0])
-        pair_chunks(c_lo, c_hi, pos, vel, angvel, radius, surface_type, start, first, second,
-                    history, ContactLaws(tables, hertz_arrays, roll), beta, dashpot_mode, mass,
-                    count_prev, count_next, lengths, shear_step, strain_rate, dt, force,
-                    moment, results, tally, outgoing[b])
+    for g in nb.prange(segments.shape[0] - 1):
+        segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
+                      second, history, ContactLaws(tables, hertz_arrays, roll), beta,
+                      dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                      strain_rate, dt, force, moment, results, results[:0], tally, rows_before)
     for b in nb.prange(blocks):
         sphere_sums(bounds[b], bounds[b + 1], incoming_start, incoming, results, counting,
                     count_next, force, moment)

@@ -236,20 +236,3 @@ def inherit_history(source, old_history):
             for k in range(width):
                 history[q, k] = old_history[p, k]
     return history
-
-
-@nb.njit(cache=True)
-def reverse_index(n, second):
-    """For each sphere, the pairs in which it is the second sphere, in list order (CSR)."""
-    incoming_start = np.zeros(n + 1, np.int64)
-    for p in range(second.shape[0]):
-        incoming_start[second[p] + 1] += 1
-    for k in range(n):
-        incoming_start[k + 1] += incoming_start[k]
-    fill = incoming_start[:-1].copy()
-    incoming = np.empty(second.shape[0], np.int64)
-    for p in range(second.shape[0]):
-        k = second[p]
-        incoming[fill[k]] = p
-        fill[k] += 1
-    return incoming_start, incoming

@@ -18,8 +18,11 @@ FluidSettings = namedtuple("FluidSettings", ("viscosity", "method", "grid", "par
 # the y walls (walls.wall_update)
 WallState = namedtuple("WallState", ("member", "position", "velocity", "x_velocity", "stress",
                                      "params"))
-# the threads' blocks of spheres and their buffers (contact.contact_pass_blocks: each pair's
-# share of force in ``results``, the pair chunks' tallies; moved: motion's scratch per chunk,
-# motion.advance_blocks)
+# the threads' blocks of spheres and their buffers (contact.contact_pass_blocks): each
+# sphere's cross pairs' rows (incoming_start, incoming) and the rows (``results``: the
+# shares of force they keep), the pair chunks' tallies; moved: motion's scratch per chunk
+# (motion.advance_blocks); segments: contact.segment_bounds, which the threads share, and
+# rows_before, the cross rows before each segment's (contact.cross_rows)
 BlockBuffers = namedtuple("BlockBuffers", (
-    "bounds", "start", "incoming_start", "incoming", "results", "tally", "moved"))
+    "bounds", "start", "incoming_start", "incoming", "results", "tally", "moved", "segments",
+    "rows_before"))

@@ -886,7 +886,8 @@ class Simulation:
         s, c = self.scene.spheres, self.scene.contacts
         if s.count < THREADED_FROM:
             return None
-        from .contact import CHUNK, block_bounds, result_columns, tally_shape
+        from .contact import (CHUNK, block_bounds, cross_rows, result_columns, segment_bounds,
+                              tally_shape)
         d = self.scene.damping
         # (a row counts its contact only for the implicit dashpots, which count them)
         columns = result_columns(d.stiffness_coefficient > 0.0
@@ -894,11 +895,14 @@ class Simulation:
         buf = self._threaded
         if buf is None or buf.start is not c.start or buf.bounds.shape[0] != blocks + 1 \
                 or buf.results.shape[1] != columns:
-            incoming_start, incoming = neighbors.reverse_index(s.count, c.second)
+            segments = segment_bounds(s.count)
+            rows_before, incoming_start, incoming = cross_rows(s.count, c.first, c.second,
+                                                               segments)
             buf = BlockBuffers(block_bounds(s.count, blocks), c.start, incoming_start, incoming,
-                               np.zeros((c.second.shape[0], columns)),
+                               np.zeros((incoming.shape[0], columns)),
                                np.zeros(tally_shape(s.count)),
-                               np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)))
+                               np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)), segments,
+                               rows_before)
             self._threaded = buf
         return buf
 

@@ -16,8 +16,8 @@ no gravity code in its loop.
 import numba as nb
 import numpy as np
 
-from .contact import (N_OUTGOING, R_TOUCHING, chunk_share, contact_pass, contact_pass_blocks,
-                      pair_chunks, sphere_sums, tally_totals)
+from .contact import (R_TOUCHING, chunk_share, contact_pass, contact_pass_blocks, segment_pairs,
+                      sphere_sums, tally_totals)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL, ContactLaws
 from .laws.dashpots import IMPLICIT
@@ -216,10 +216,7 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
     steps = 0
     status = STATUS_DONE
     while steps < max_steps:
-        if serial:
-            force[:, :] = 0.0     # (the threaded pass sets each sphere's sums itself)
-            moment[:, :] = 0.0
-        stress_sum[:, :] = 0.0
+        stress_sum[:, :] = 0.0     # (the contact pass sets force and moment)
         shear_step = cell_scalars[CELL_SHEAR_STEP]
         if threaded is None and lubrication is not None:
             # the fluid's phase 1 runs beside the serial contact pass, on the other threads
@@ -237,11 +234,13 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
             n_c, n_s, worst = contact_pass(
                 pos, vel, angvel, radius, surface_type, start, first, second, history, laws,
                 beta, dashpot_mode, mass, count_prev, count_next,
-                lengths, shear_step, strain_rate, dt, force, moment, stress_sum)
+                lengths, shear_step, strain_rate, dt, force, moment, stress_sum, threaded)
         else:
             t = threaded
             n_c, n_s, worst = contact_pass_blocks(
-                t.bounds, t.incoming_start, t.incoming, t.results, t.tally, pos, vel, angvel,
+                t.bounds, t.segments, t.rows_before, t.incoming_start, t.incoming, t.results,
+                t.tally, pos,
+                vel, angvel,
                 radius, surface_type, start, first, second, history, laws, beta, dashpot_mode,
                 mass, count_prev, count_next, lengths, shear_step, strain_rate, dt, force,
                 moment, stress_sum)
@@ -310,7 +309,7 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
 
 
 # where _run_blocks' threads leave word for each other, after the barrier's own counters: the
-# lead's status and steps; then, per thread, the next pair chunk and sphere chunk of its share
+# lead's status and steps; then, per thread, the next segment and sphere chunk of its share
 SYNC_STATUS, SYNC_STEPS, SYNC_NEXT = N_BARRIER, N_BARRIER + 1, N_BARRIER + 2
 
 
@@ -331,19 +330,20 @@ def _take(sync, at, share, b, blocks):
 def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threaded, count_a,
                 count_b, any_servo):
     """run_steps on a thread per block (no fluid, no walls): one parallel loop for the whole
-    run instead of three a step.  Each thread takes the pair chunks of its share, and then the
+    run instead of three a step.  Each thread takes the segments of its share, and then the
     chunks of spheres of its block, one at a time, and then what is left of the others'
     (atomic counters: one core of a shared machine often runs slower than the other, and a
     fixed split would leave the faster waiting); the first thread does the rest (the stress,
     the servo, the cell).  They meet at three barriers
     a step:
-        pair chunks | stress, servo, cell (first thread) | each sphere chunk's sums (and
+        segments | stress, servo, cell (first thread) | each sphere chunk's sums (and
         gravity) and motion | every thread: the drift and the rebuild test, alike.
     Every number is computed by the same operations in the same order as in run_steps, whoever
     takes a chunk, so the results are those of the serial passes (tests/test_threads.py)."""
     # (numba's parallel loops cannot take a tuple within a tuple: the records are unpacked
     # outside the loop, laws packed again inside)
-    bounds, _, incoming_start, incoming, results, tally, moved = threaded
+    (bounds, _, incoming_start, incoming, results, tally, moved, segments,
+     rows_before) = threaded
     (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
      force, moment) = spheres
     start, first, second, history, drift = pairs
@@ -356,7 +356,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         return 0, STATUS_UNCARRIED
     stats[STAT_LOOP] = LOOP_BLOCKS
     n = pos.shape[0]
-    n_pair_chunks = tally.shape[0]
+    n_segments = segments.shape[0] - 1
     # (np.empty and plain stores: np.zeros in a parallel function is a parallel loop of its
     # own, another start of the threads)
     n_sync = SYNC_NEXT + 2 * blocks
@@ -365,15 +365,14 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         sync[k] = 0
     pair_share = np.empty(blocks + 1, np.int64)
     for k in range(blocks):
-        pair_share[k] = chunk_share(k, blocks, n_pair_chunks)[0]
-    pair_share[blocks] = n_pair_chunks
+        pair_share[k] = chunk_share(k, blocks, n_segments)[0]
+    pair_share[blocks] = n_segments
     # (the sphere blocks are bounds, on whole CHUNKs)
     sphere_share = np.empty(blocks + 1, np.int64)
     for k in range(blocks + 1):
         sphere_share[k] = (bounds[k] + CHUNK - 1) // CHUNK
     tables, hertz_arrays, roll = laws
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
-    outgoing = np.empty((blocks, CHUNK, N_OUTGOING))     # (each thread's own)
     for b in nb.prange(blocks):
         lead = b == 0
         block_laws = ContactLaws(tables, hertz_arrays, roll)
@@ -384,13 +383,13 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
         status = STATUS_DONE
         while steps < max_steps:
             shear_step = cell_scalars[CELL_SHEAR_STEP]
-            c = _take(sync, SYNC_NEXT, pair_share, b, blocks)
-            while c >= 0:
-                pair_chunks(c, c + 1, pos, vel, angvel, radius, surface_type, start, first,
-                            second, history, block_laws, beta, dashpot_mode, mass, count_prev,
-                            count_next, lengths, shear_step, strain_rate, dt, force, moment,
-                            results, tally, outgoing[b])
-                c = _take(sync, SYNC_NEXT, pair_share, b, blocks)
+            g = _take(sync, SYNC_NEXT, pair_share, b, blocks)
+            while g >= 0:
+                segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start,
+                              first, second, history, block_laws, beta, dashpot_mode, mass,
+                              count_prev, count_next, lengths, shear_step, strain_rate, dt,
+                              force, moment, results, results[:0], tally, rows_before)
+                g = _take(sync, SYNC_NEXT, pair_share, b, blocks)
             barrier(sync, blocks)
             if lead:
                 # (nobody takes chunks between these two barriers)
@@ -426,7 +425,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
                         planar, lengths, shear_step)
                 c = _take(sync, SYNC_NEXT + blocks, sphere_share, b, blocks)
             if counting:
-                # this step's counts (pair_chunks and sphere_sums set them) become the next step's
+                # this step's counts (segment_pairs, sphere_sums) become the next step's
                 count_prev, count_next = count_next, count_prev
             barrier(sync, blocks)
             if status != STATUS_DONE:
