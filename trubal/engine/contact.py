@@ -90,7 +90,7 @@ def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, his
                   beta, dashpot_mode, mass, count_prev, lengths, shear_step, strain_rate, dt):
     """pair_contact for the lanes.WIDTH listed pairs pp (a tuple) at once, one in each lane of
     a lanes vector, for the laws that run in lanes (laws.in_lanes: the linear springs and the
-    dashpots).  Writes no history (keep_lane does): returns (apart, slid, force on j (3),
+    dashpots).  Writes no history (_keep_pair does): returns (apart, slid, force on j (3),
     moment on j (3), moment on i (3), branch vector (3), overlap, ri, rj, normal force, shear
     force to carry (3)); a lane that is apart holds garbage."""
     ii, jj, dx, dy, dz, ri, rj, d2 = lane_pairs(pp, pos, radius, first, second, lengths,
@@ -128,19 +128,6 @@ def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, his
             -ri * cz, dx, dy, dz, overlap, ri, rj, fn, sx, sy, sz)
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
-    """What pair p, lane k of lane_contacts, carries to the next step (a pair apart forgets
-    all); its state: 0 apart, 1 sticking, 2 sliding."""
-    if lane(apart, k):
-        if touching_before(history, p):
-            clear_pair(history, p)
-        return 0
-    sliding = lane(slid, k)
-    carry(history, p, lane(sx, k), lane(sy, k), lane(sz, k), lane(fn, k), sliding)
-    return 2 if sliding else 1
-
-
 # ----- the pass over the list -------------------------------------------------------------
 # The list is sorted by first sphere (start[i]..start[i + 1] are sphere i's pairs), and a
 # pair's second sphere lies after its first.  The spheres are cut into segments
@@ -154,7 +141,7 @@ def keep_lane(history, p, k, apart, slid, fn, sx, sy, sz):
 # The pass adds each pair's share to both its spheres at once, as they come, where both lie in
 # the segment; a cross pair's share of its second sphere goes to a row of ``results`` (the
 # cross pairs' rows follow one another in list order: cross_rows), which sphere_sums adds in
-# front of the sphere's own sum, or, without rows, into a dense sum per sphere.  In space order the segments are slabs of the cell, so
+# front of the sphere's own sum.  In space order the segments are slabs of the cell, so
 # cross pairs are the fewer (a segment's last layer of spheres and its wrap across the cell).
 # Pair chunks, CHUNK spheres' pairs, keep the tallies -- the stress sum F (x) d, the contacts,
 # those sliding, the largest overlap -- per chunk and lane, WIDTH pairs at a time (the lanes
@@ -173,6 +160,7 @@ R_TOUCHING = 6       # and, where the contacts are counted (the implicit dashpot
 N_RESULT = 6         # columns without the count (result_columns)
 
 
+@nb.njit(cache=True)
 def result_columns(counting):
     """The columns of the cross pairs' ``results`` rows: R_TOUCHING too when counting."""
     return N_RESULT + 1 if counting else N_RESULT
@@ -286,7 +274,7 @@ def add_row(a, i, x, y, z):
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _share(q, row, i, j, seg_hi, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, touched,
-           counting, count_next, force, moment, results, dense):
+           counting, count_next, force, moment, results):
     """Pair q's shares (+0 for a pair apart): its first sphere i's, added to it; its second
     sphere j's, added to it where j lies in the segment (below seg_hi), else kept
     (_share_cross, in ``row``); and its contact counted.  Returns the next cross row."""
@@ -303,26 +291,14 @@ def _share(q, row, i, j, seg_hi, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, touch
             count_next[j] += int(touched)
         return row
     return _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next,
-                        results, dense)
+                        results)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next, results,
-                 dense):
-    """A cross pair's share of its second sphere j: added to j's row of ``dense``, or where
-    that has no rows, kept in row ``row`` of ``results`` (the cross pairs' rows follow one
-    another, in list order: written in a stream, not spread over a row per listed pair).
-    Returns the next row."""
-    if dense.shape[0]:
-        dense[j, 0] += fx
-        dense[j, 1] += fy
-        dense[j, 2] += fz
-        dense[j, 3] += mjx
-        dense[j, 4] += mjy
-        dense[j, 5] += mjz
-        if counting:
-            count_next[j] += int(touched)
-        return row
+def _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next, results):
+    """A cross pair's share of its second sphere: kept in row ``row`` of ``results`` (the
+    cross pairs' rows follow one another, in list order: written in a stream, not spread
+    over a row per listed pair).  Returns the next row."""
     results[row, 0] = fx
     results[row, 1] = fy
     results[row, 2] = fz
@@ -334,57 +310,71 @@ def _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_nex
     return row + np.uint64(1)
 
 
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def _keep_pair(q, row, seg_hi, apart, slid, fn, sx, sy, sz, fx, fy, fz, mjx, mjy, mjz, mix,
+               miy, miz, touched, counting, first, second, history, count_next, force, moment,
+               results):
+    """What pair q carries to the next step (a pair apart forgets all) and its shares
+    (_share), from its lane's numbers; returns the next cross row.  (A function of its own,
+    which LLVM inlines: four copies inlined by numba took 15 s more to compile.)"""
+    if apart:
+        if touching_before(history, q):
+            clear_pair(history, q)
+    else:
+        carry(history, q, sx, sy, sz, fn, slid)
+    return _share(q, row, np.uint64(first[q]), np.uint64(second[q]), seg_hi, fx, fy, fz, mjx,
+                  mjy, mjz, mix, miy, miz, touched, counting, count_next, force, moment,
+                  results)
+
+
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _keep_one(k, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz, tx,
               ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment,
-              results, dense):
-    q = p + np.uint64(k)
-    keep_lane(history, q, k, apart, slid, fn, sx, sy, sz)
-    return _share(q, row, np.uint64(first[q]), np.uint64(second[q]), seg_hi, lane(tx, k),
-                  lane(ty, k), lane(tz, k), lane(ax, k), lane(ay, k), lane(az, k),
-                  lane(bx, k), lane(by, k), lane(bz, k), lane(touched, k), counting,
-                  count_next, force, moment, results, dense)
+              results):
+    return _keep_pair(p + np.uint64(k), row, seg_hi, lane(apart, k), lane(slid, k),
+                      lane(fn, k), lane(sx, k), lane(sy, k), lane(sz, k), lane(tx, k),
+                      lane(ty, k), lane(tz, k), lane(ax, k), lane(ay, k), lane(az, k),
+                      lane(bx, k), lane(by, k), lane(bz, k), lane(touched, k), counting,
+                      first, second, history, count_next, force, moment, results)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz, tx,
                 ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment,
-                results, dense):
+                results):
     """What lane_contacts gave pairs p.. (below hi) carry and share: each pair's history and
     its shares of its spheres (_share), in list order; returns the next cross row.  (Written
-    out lane by lane: as a loop, numba left it rolled, each lane read back from memory.)"""
+    out lane by lane: as a loop with a larger body, LLVM left it rolled, each lane read back
+    from memory, and the pass was 10-15% slower; docs/performance.md.)"""
     row = _keep_one(0, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
                     tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
-                    moment, results, dense)
+                    moment, results)
     if p + np.uint64(1) >= hi:
         return row
     row = _keep_one(1, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
                     tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
-                    moment, results, dense)
+                    moment, results)
     if p + np.uint64(2) >= hi:
         return row
     row = _keep_one(2, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
                     tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
-                    moment, results, dense)
+                    moment, results)
     if p + np.uint64(3) >= hi:
         return row
     return _keep_one(3, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy,
                      sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next,
-                     force, moment, results, dense)
+                     force, moment, results)
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
 def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first, second,
                   history, laws, beta, dashpot_mode, mass, count_prev, count_next, lengths,
-                  shear_step, strain_rate, dt, force, moment, results, dense, tally,
-                  rows_before):
+                  shear_step, strain_rate, dt, force, moment, results, tally, rows_before):
     """The contacts of the pairs of segment g's spheres for one step: each pair's history
     updated, the segment's spheres' own sums set in force and moment, each cross pair's share
     of its second sphere kept in a row of ``results`` (the segment's from rows_before[g], in
-    list order), or, where ``dense`` has rows (one a
-    sphere), added to its second sphere's (the counts then go straight to count_next, which
-    the caller has set to zero); each pair
-    chunk's tallies in tally[chunk] (per lane; tally_shape).  Where the laws run in lanes
+    list order: cross_rows); each pair chunk's tallies in tally[chunk] (per lane;
+    tally_shape).  Where the laws run in lanes
     (laws.in_lanes) the pairs are computed lanes.WIDTH at a time (lane_contacts)."""
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     lanes = in_lanes(laws)
@@ -393,12 +383,12 @@ def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, fi
     # (unsigned indices spare numba's negative-index test on every array read)
     seg_lo = np.uint64(segments[g])
     seg_hi = np.uint64(segments[g + 1])
-    row = np.uint64(0 if dense.shape[0] else rows_before[g])
+    row = np.uint64(rows_before[g])
     for i in range(seg_lo, seg_hi):
         for a in range(3):
             force[i, a] = 0.0
             moment[i, a] = 0.0
-        if counting and not dense.shape[0]:
+        if counting:
             count_next[i] = 0
     chunk = np.uint64(CHUNK)
     for c in range(seg_lo // chunk, (seg_hi + chunk - np.uint64(1)) // chunk):
@@ -436,18 +426,9 @@ def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, fi
                 # listed pairs do not is random); adding +0 to a sum from +0 changes no bit
                 ax, ay, az = sel(touch, mjx, 0.0), sel(touch, mjy, 0.0), sel(touch, mjz, 0.0)
                 bx, by, bz = sel(touch, mix, 0.0), sel(touch, miy, 0.0), sel(touch, miz, 0.0)
-                # (the loop is written twice, counting and not: a test on `counting` inside
-                # it made the whole pass slower; docs/performance.md)
-                if counting:
-                    row = _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid,
-                                      fn, sx, sy, sz, tx, ty, tz, ax, ay, az, bx, by, bz,
-                                      touched, True, count_next, force, moment, results,
-                                      dense)
-                else:
-                    row = _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid,
-                                      fn, sx, sy, sz, tx, ty, tz, ax, ay, az, bx, by, bz,
-                                      touched, False, count_next, force, moment, results,
-                                      dense)
+                row = _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid,
+                                  fn, sx, sy, sz, tx, ty, tz, ax, ay, az, bx, by, bz,
+                                  touched, counting, count_next, force, moment, results)
                 p += np.uint64(WIDTH)
             sums = (s00, s11, s22, s01, s02, s12, n_c, n_s, worst)
             for t in range(N_TALLY):
@@ -477,7 +458,7 @@ def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, fi
                 row = _share(p, row, np.uint64(first[p]), np.uint64(second[p]), seg_hi, fx1,
                              fy1, fz1, mjx1, mjy1, mjz1, mix1, miy1, miz1,
                              1.0 if state != 0 else 0.0, counting, count_next, force, moment,
-                             results, dense)
+                             results)
 
 
 @nb.njit(cache=True)
@@ -552,27 +533,29 @@ def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, h
     tally = np.zeros(tally_shape(n))
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     if buffers is None:
+        # (rows made for this call; one segment, as below THREADED_FROM, has no cross pair)
         segments = segment_bounds(n)
-        parts = segments.shape[0] - 1
-        dense = np.zeros((n if parts > 1 else 0, 6))
-        for g in range(parts):
-            segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
-                          second, history, laws, beta, dashpot_mode, mass, count_prev,
-                          count_next, lengths, shear_step, strain_rate, dt, force, moment,
-                          dense[:0], dense, tally, segments)
-        for i in range(dense.shape[0]):
-            for a in range(3):
-                force[i, a] = dense[i, a] + force[i, a]
-                moment[i, a] = dense[i, 3 + a] + moment[i, a]
+        if segments.shape[0] > 2:
+            rows_before, incoming_start, incoming = cross_rows(n, first, second, segments)
+        else:
+            rows_before = np.zeros(2, np.int64)
+            incoming_start = rows_before
+            incoming = rows_before[:0]
+        results = np.empty((incoming.shape[0], result_columns(counting)))
     else:
         segments = buffers.segments
-        for g in range(segments.shape[0] - 1):
-            segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
-                          second, history, laws, beta, dashpot_mode, mass, count_prev,
-                          count_next, lengths, shear_step, strain_rate, dt, force, moment,
-                          buffers.results, buffers.results[:0], tally, buffers.rows_before)
-        sphere_sums(0, n, buffers.incoming_start, buffers.incoming, buffers.results, counting,
-                    count_next, force, moment)
+        rows_before = buffers.rows_before
+        incoming_start = buffers.incoming_start
+        incoming = buffers.incoming
+        results = buffers.results
+    for g in range(segments.shape[0] - 1):
+        segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
+                      second, history, laws, beta, dashpot_mode, mass, count_prev, count_next,
+                      lengths, shear_step, strain_rate, dt, force, moment, results, tally,
+                      rows_before)
+    if incoming.shape[0]:
+        sphere_sums(0, n, incoming_start, incoming, results, counting, count_next, force,
+                    moment)
     return tally_totals(tally, stress_sum)
 
 
@@ -610,7 +593,7 @@ def contact_pass_blocks(bounds, segments, rows_before, incoming_start, incoming,
         segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, first,
                       second, history, ContactLaws(tables, hertz_arrays, roll), beta,
                       dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
-                      strain_rate, dt, force, moment, results, results[:0], tally, rows_before)
+                      strain_rate, dt, force, moment, results, tally, rows_before)
     for b in nb.prange(blocks):
         sphere_sums(bounds[b], bounds[b + 1], incoming_start, incoming, results, counting,
                     count_next, force, moment)

@@ -388,7 +388,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
                 segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start,
                               first, second, history, block_laws, beta, dashpot_mode, mass,
                               count_prev, count_next, lengths, shear_step, strain_rate, dt,
-                              force, moment, results, results[:0], tally, rows_before)
+                              force, moment, results, tally, rows_before)
                 g = _take(sync, SYNC_NEXT, pair_share, b, blocks)
             barrier(sync, blocks)
             if lead:
