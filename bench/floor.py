@@ -221,7 +221,9 @@ def pass_variants(name="3000"):
     import copy
 
     from trubal.engine import laws
-    from trubal.engine.contact import contact_pass
+    from trubal.engine.contact import (CHUNK, block_bounds, contact_pass, cross_rows,
+                                       result_columns, segment_bounds, tally_shape)
+    from trubal.engine.records import BlockBuffers
     from .performance import compacted, settled
     base = compacted(3000)
     sim = copy.deepcopy(base if name == "3000" else settled(base, 2))
@@ -254,10 +256,18 @@ def pass_variants(name="3000"):
         force, moment, stress = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((3, 3))
         counts = np.zeros(n, np.int64)
         start = np.searchsorted(first, np.arange(n + 1))
+        # the rows of the pairs between segments, made once as a run makes them at a rebuild
+        # (contact_pass without them would make them at every call)
+        segments = segment_bounds(n)
+        rows_before, incoming_start, incoming = cross_rows(n, first, second, segments)
+        rows = BlockBuffers(block_bounds(n, 1), start, incoming_start, incoming,
+                            np.zeros((incoming.shape[0], result_columns(False))),
+                            np.zeros(tally_shape(n)), np.zeros((-(-n // CHUNK), 2)), segments,
+                            rows_before)
         return lambda: contact_pass(s.position, s.velocity, s.angular_velocity, s.radius,
                                     s.surface_type, start, first, second, h, kl, 0.0, 0, s.mass,
                                     counts, counts, cell.lengths, cell.shear_step,
-                                    cell.strain_rate, 1e-3, force, moment, stress)
+                                    cell.strain_rate, 1e-3, force, moment, stress, rows)
 
     only = [np.ascontiguousarray(a[touch]) for a in (c.first, c.second, c.history)]
     out = {"full list": timed(whole(c.first, c.second, c.history)),
