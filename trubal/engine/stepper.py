@@ -239,11 +239,9 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
             t = threaded
             n_c, n_s, worst = contact_pass_blocks(
                 t.bounds, t.segments, t.rows_before, t.incoming_start, t.incoming, t.results,
-                t.tally, pos,
-                vel, angvel,
-                radius, surface_type, start, first, second, history, laws, beta, dashpot_mode,
-                mass, count_prev, count_next, lengths, shear_step, strain_rate, dt, force,
-                moment, stress_sum)
+                t.tally, pos, vel, angvel, radius, surface_type, start, first, second, history,
+                laws, beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
+                strain_rate, dt, force, moment, stress_sum)
         if counting:
             count_prev, count_next = count_next, count_prev
             count_next[:] = 0
