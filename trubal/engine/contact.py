@@ -197,31 +197,21 @@ def segment_bounds(n):
 
 
 @nb.njit(cache=True)
-def cross_pairs(first, second, segments):
-    """Which listed pairs reach from their first sphere's segment into a later one."""
+def cross_rows(n, first, second, segments):
+    """Where the cross pairs' shares are kept: (rows_before, incoming_start, incoming), the
+    number of cross pairs before each segment's (and all of them, last), and each sphere's
+    rows, in list order (CSR: sphere i's are incoming[incoming_start[i]:incoming_start[i + 1]]).
+    The rows are numbered in list order."""
+    parts = segments.shape[0] - 1
+    rows_before = np.zeros(parts + 1, np.int64)
+    incoming_start = np.zeros(n + 1, np.int64)
+    # a cross pair reaches from its first sphere's segment g into a later one
     cross = np.zeros(first.shape[0], np.bool_)
     g = 0
     for p in range(first.shape[0]):      # (first is sorted)
         while first[p] >= segments[g + 1]:
             g += 1
         cross[p] = second[p] >= segments[g + 1]
-    return cross
-
-
-@nb.njit(cache=True)
-def cross_rows(n, first, second, segments):
-    """Where the cross pairs' shares are kept: (rows_before, incoming_start, incoming), the
-    number of cross pairs before each segment's (and all of them, last), and each sphere's
-    rows, in list order (CSR: sphere i's are incoming[incoming_start[i]:incoming_start[i + 1]]).
-    The rows are numbered in list order."""
-    cross = cross_pairs(first, second, segments)
-    parts = segments.shape[0] - 1
-    rows_before = np.zeros(parts + 1, np.int64)
-    incoming_start = np.zeros(n + 1, np.int64)
-    g = 0
-    for p in range(first.shape[0]):
-        while first[p] >= segments[g + 1]:
-            g += 1
         if cross[p]:
             rows_before[g + 1] += 1
             incoming_start[second[p] + 1] += 1
@@ -328,7 +318,7 @@ def _keep_pair(q, row, seg_hi, apart, slid, fn, sx, sy, sz, fx, fy, fz, mjx, mjy
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _keep_one(k, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz, tx,
+def _keep_one(k, p, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz, tx,
               ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force, moment,
               results):
     return _keep_pair(p + np.uint64(k), row, seg_hi, lane(apart, k), lane(slid, k),
@@ -346,22 +336,22 @@ def _keep_lanes(p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx,
     its shares of its spheres (_share), in list order; returns the next cross row.  (Written
     out lane by lane: as a loop with a larger body, LLVM left it rolled, each lane read back
     from memory, and the pass was 10-15% slower; docs/performance.md.)"""
-    row = _keep_one(0, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
+    row = _keep_one(0, p, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
                     tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
                     moment, results)
     if p + np.uint64(1) >= hi:
         return row
-    row = _keep_one(1, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
+    row = _keep_one(1, p, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
                     tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
                     moment, results)
     if p + np.uint64(2) >= hi:
         return row
-    row = _keep_one(2, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
+    row = _keep_one(2, p, row, seg_hi, first, second, history, apart, slid, fn, sx, sy, sz,
                     tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next, force,
                     moment, results)
     if p + np.uint64(3) >= hi:
         return row
-    return _keep_one(3, p, hi, row, seg_hi, first, second, history, apart, slid, fn, sx, sy,
+    return _keep_one(3, p, row, seg_hi, first, second, history, apart, slid, fn, sx, sy,
                      sz, tx, ty, tz, ax, ay, az, bx, by, bz, touched, counting, count_next,
                      force, moment, results)
 
@@ -373,9 +363,9 @@ def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, fi
     """The contacts of the pairs of segment g's spheres for one step: each pair's history
     updated, the segment's spheres' own sums set in force and moment, each cross pair's share
     of its second sphere kept in a row of ``results`` (the segment's from rows_before[g], in
-    list order: cross_rows); each pair chunk's tallies in tally[chunk] (per lane;
-    tally_shape).  Where the laws run in lanes
-    (laws.in_lanes) the pairs are computed lanes.WIDTH at a time (lane_contacts)."""
+    list order: cross_rows); the segment's spheres' contact counts (counting) set likewise;
+    each pair chunk's tallies in tally[chunk] (per lane; tally_shape).  Where the laws run
+    in lanes (laws.in_lanes) the pairs are computed lanes.WIDTH at a time (lane_contacts)."""
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     lanes = in_lanes(laws)
     tables = laws[0]
@@ -524,9 +514,10 @@ def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, h
                  strain_rate, dt, force, moment, stress_sum, buffers=None):
     """Set every sphere's contact force and moment for one step, on one thread.  ``start``,
     ``first``, ``second``: the pair list, sorted by first sphere (neighbors); ``history``: the
-    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws(); ``count_next``: zeros
-    where the implicit dashpots count contacts; ``buffers``: None, or the threads'
-    records.BlockBuffers, whose cross rows the pass then uses (the same bits either way).
+    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws(); ``count_next``: set
+    to each sphere's contacts where the implicit dashpots count them; ``buffers``: None, or
+    the threads' records.BlockBuffers, whose cross rows the pass then uses (the same bits
+    either way).
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     n = pos.shape[0]

@@ -243,8 +243,7 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
                 laws, beta, dashpot_mode, mass, count_prev, count_next, lengths, shear_step,
                 strain_rate, dt, force, moment, stress_sum)
         if counting:
-            count_prev, count_next = count_next, count_prev
-            count_next[:] = 0
+            count_prev, count_next = count_next, count_prev      # (the pass sets the next)
         if gravity is not None:
             add_gravity(force, mass, gravity)
         if lubrication is not None:
