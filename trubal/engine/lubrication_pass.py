@@ -56,6 +56,9 @@ from .squeeze_network import add_film, film_result, solve_films
 from .sync import atomic_add
 
 IMPLICIT_ABOVE = 0.5   # c dt / m_share above which the squeeze is integrated implicitly
+# c dt (share_i + share_j) below which c dt > IMPLICIT_ABOVE / (share_i + share_j) is false
+# whatever the roundings of either side
+SURELY_EXPLICIT = IMPLICIT_ABOVE * (1.0 - 1e-12)
 NETWORK_EXCESS = 10.0  # how far a method's force may raise a network film's c over the closed form
 N_CHUNKS = 32          # fixed pieces of the pair list for the parallel pass (any thread count)
 
@@ -454,46 +457,49 @@ def apply_pair_forces(radius, mass, first, second, dt, eta, method, params, work
             n_cap += 1
         if st & ST_OUT_OF_TABLE:
             n_out += 1
-        m_share = 1.0 / (share[i] + share[j])
         coef = geo[p, 8]      # the pair's squeeze coefficient c, from phase 1
         nx, ny, nz = geo[p, 0], geo[p, 1], geo[p, 2]
-        if coef * dt > IMPLICIT_ABOVE * m_share and together:
-            # kept for the network solve after the loop.  The film's force is c (-w) at the
-            # new velocities.  Where the method's force at the step's velocities is larger,
-            # its excess raises c (up to NETWORK_EXCESS times): like the pair update, the
-            # excess may stop the approach but never turn it into separation, so a stiff
-            # film pushes only while its pair approaches; a shortfall against the closed
-            # form is not taken off the exact squeeze
-            n_implicit += 1
-            w = geo[p, 7]
-            c_film = coef
-            if method != M_CLOSED and w < 0.0 and fz > coef * -w:
-                c_film = min(fz / -w, NETWORK_EXCESS * coef)
-            add_film(films, ends, n_films, nx, ny, nz, c_film, -c_film * w, i, j, p)
-            n_films += 1
-            continue
-        elif coef * dt > IMPLICIT_ABOVE * m_share:
-            n_implicit += 1
-            w = geo[p, 7]
-            a_other = ((force[j, 0] * nx + force[j, 1] * ny + force[j, 2] * nz) / mass[j]
-                       - (force[i, 0] * nx + force[i, 1] * ny + force[i, 2] * nz) / mass[i])
-            _h, w_new, f_avg = implicit_normal_gap_update(ri, rj, m_share, h0, w, a_other, dt,
-                                                          eta, hmin, hmax)
-            f = f_avg
-            if method != M_CLOSED:
-                # the method's force beyond the squeeze (rotation, sliding); a shortfall (a
-                # coarse grid, a look-up clamped at the table's edge) is not taken off the
-                # exact squeeze impulse
-                extra = fz - (coef * -w if w < 0.0 else 0.0)
-                if extra > 0.0:
-                    # ... and the excess may at most remove the approach left after the
-                    # squeeze impulse, never turn it into separation
-                    room = -w_new * m_share / dt
-                    if extra > room:
-                        extra = room if room > 0.0 else 0.0
-                    f += extra
+        if coef * dt * (share[i] + share[j]) < SURELY_EXPLICIT:
+            f = fz     # (the test below is surely false: its division is spared)
         else:
-            f = fz
+            m_share = 1.0 / (share[i] + share[j])
+            if coef * dt > IMPLICIT_ABOVE * m_share and together:
+                # kept for the network solve after the loop.  The film's force is c (-w) at the
+                # new velocities.  Where the method's force at the step's velocities is larger,
+                # its excess raises c (up to NETWORK_EXCESS times): like the pair update, the
+                # excess may stop the approach but never turn it into separation, so a stiff
+                # film pushes only while its pair approaches; a shortfall against the closed
+                # form is not taken off the exact squeeze
+                n_implicit += 1
+                w = geo[p, 7]
+                c_film = coef
+                if method != M_CLOSED and w < 0.0 and fz > coef * -w:
+                    c_film = min(fz / -w, NETWORK_EXCESS * coef)
+                add_film(films, ends, n_films, nx, ny, nz, c_film, -c_film * w, i, j, p)
+                n_films += 1
+                continue
+            elif coef * dt > IMPLICIT_ABOVE * m_share:
+                n_implicit += 1
+                w = geo[p, 7]
+                a_other = ((force[j, 0] * nx + force[j, 1] * ny + force[j, 2] * nz) / mass[j]
+                           - (force[i, 0] * nx + force[i, 1] * ny + force[i, 2] * nz) / mass[i])
+                _h, w_new, f_avg = implicit_normal_gap_update(ri, rj, m_share, h0, w, a_other, dt,
+                                                              eta, hmin, hmax)
+                f = f_avg
+                if method != M_CLOSED:
+                    # the method's force beyond the squeeze (rotation, sliding); a shortfall (a
+                    # coarse grid, a look-up clamped at the table's edge) is not taken off the
+                    # exact squeeze impulse
+                    extra = fz - (coef * -w if w < 0.0 else 0.0)
+                    if extra > 0.0:
+                        # ... and the excess may at most remove the approach left after the
+                        # squeeze impulse, never turn it into separation
+                        room = -w_new * m_share / dt
+                        if extra > room:
+                            extra = room if room > 0.0 else 0.0
+                        f += extra
+            else:
+                f = fz
         if f == 0.0:
             continue
         n_force += 1
