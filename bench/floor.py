@@ -258,7 +258,7 @@ def pass_variants(name="3000"):
         start = np.searchsorted(first, np.arange(n + 1))
         # the rows of the pairs between segments, made once as a run makes them at a rebuild
         # (contact_pass without them would make them at every call)
-        segments = segment_bounds(n)
+        segments = segment_bounds(start)
         rows_before, incoming_start, incoming = cross_rows(n, first, second, segments)
         rows = BlockBuffers(block_bounds(n, 1), start, incoming_start, incoming,
                             np.zeros((incoming.shape[0], result_columns(False))),

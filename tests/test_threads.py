@@ -370,13 +370,19 @@ def test_threads_share_the_segments_and_spheres_evenly(scene, blocks):
     assert np.diff(bounds).max() - np.diff(bounds).min() <= CHUNK
 
 
+def _uniform_start(n, per=3):
+    """A list's start array with ``per`` pairs for every sphere."""
+    return np.arange(n + 1, dtype=np.int64) * per
+
+
 @pytest.mark.parametrize("n", [0, 1, 999, 1000, 2999, 3000, 4000, 30000, 10 ** 6])
-def test_segments_follow_from_the_sphere_count_alone(n):
-    """A power of two of segments, at most MAX_SEGMENTS, of whole CHUNKs but the last, each
-    about SEGMENT_MIN spheres or more: one below 2 SEGMENT_MIN (no pair reaches across)."""
-    from trubal.engine.contact import (CHUNK, MAX_SEGMENTS, SEGMENT_MIN, segment_bounds,
-                                       segment_count)
-    b = segment_bounds(n)
+def test_segment_count_follows_from_the_sphere_count_alone(n):
+    """A power of two of segments, at most MAX_SEGMENTS, of whole CHUNKs but the last: one
+    below 2 SEGMENT_MIN (no pair reaches across); with as many pairs for every sphere, each
+    about SEGMENT_MIN spheres or more."""
+    from trubal.engine.contact import (CHUNK, MAX_SEGMENTS, SEGMENT_MIN, block_bounds,
+                                       segment_bounds, segment_count)
+    b = segment_bounds(_uniform_start(n))
     k = b.shape[0] - 1
     assert k == segment_count(n) and k & (k - 1) == 0 and 1 <= k <= MAX_SEGMENTS
     assert b[0] == 0 and b[-1] == n and np.all(b[:-1] % CHUNK == 0)
@@ -385,6 +391,39 @@ def test_segments_follow_from_the_sphere_count_alone(n):
         assert np.diff(b).min() >= SEGMENT_MIN - CHUNK      # (edges rounded to CHUNKs)
     if n >= MAX_SEGMENTS * SEGMENT_MIN:
         assert k == MAX_SEGMENTS
+    # as many pairs for every sphere: the spheres shared evenly, to a CHUNK (a tie between
+    # two edges goes to the first); no pairs at all: exactly evenly
+    even = block_bounds(n, k)
+    assert np.abs(b - even).max() <= CHUNK
+    assert np.array_equal(segment_bounds(np.zeros(n + 1, np.int64)), even)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_segments_share_the_pairs_most_evenly(seed):
+    """Each inner edge is the CHUNK edge whose pair count lies nearest to its share of the
+    list (found here by brute force over every CHUNK edge), for lists with uneven counts of
+    pairs per sphere; the segments depend on the list alone."""
+    from trubal.engine.contact import CHUNK, segment_bounds, segment_count
+    rng = np.random.default_rng(seed)
+    n = 4000 + 37 * seed
+    per = rng.integers(0, 8, n)
+    per[: n // 3] *= 3              # the first third holds most of the pairs
+    start = np.concatenate([[0], np.cumsum(per)]).astype(np.int64)
+    b = segment_bounds(start)
+    k = segment_count(n)
+    assert b.shape[0] == k + 1 and b[0] == 0 and b[-1] == n
+    assert np.all(np.diff(b) >= 0) and np.all(b[:-1] % CHUNK == 0)
+    edges = np.arange(0, n, CHUNK)
+    for g in range(1, k):
+        target = g * start[n] / k
+        best = np.abs(start[edges] - target).min()
+        assert abs(start[b[g]] - target) == best
+    pairs = np.diff(start[b])
+    assert pairs.max() - pairs.min() <= 2 * per.max() * CHUNK
+    # spheres shared evenly would leave the first segment far more pairs than the last
+    even = np.diff(start[np.linspace(0, n, k + 1).astype(int)])
+    assert even[0] > 1.5 * even[-1] and pairs[0] < 1.2 * pairs[-1]
+    assert np.array_equal(segment_bounds(start.copy()), b)
 
 
 def test_cross_rows_are_the_pairs_reaching_into_a_later_segment(scene):
@@ -396,7 +435,7 @@ def test_cross_rows_are_the_pairs_reaching_into_a_later_segment(scene):
     sim.sort_spheres()
     sim.rebuild_contacts()
     c, n = sim.scene.contacts, sim.scene.spheres.count
-    b = segment_bounds(n)
+    b = segment_bounds(c.start)
     g1 = np.searchsorted(b, c.first, side="right") - 1
     g2 = np.searchsorted(b, c.second, side="right") - 1
     assert np.all(g2 >= g1)

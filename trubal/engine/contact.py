@@ -131,7 +131,8 @@ def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, his
 # ----- the pass over the list -------------------------------------------------------------
 # The list is sorted by first sphere (start[i]..start[i + 1] are sphere i's pairs), and a
 # pair's second sphere lies after its first.  The spheres are cut into segments
-# (segment_bounds: runs of whole CHUNKs, how many fixed by the number of spheres alone): one
+# (segment_bounds: runs of whole CHUNKs, as many as the number of spheres says, cut where
+# the list's pairs are shared evenly): one
 # thread computes all the pairs of a segment's spheres, in list order.  A sphere's force (and
 # moment) is the sum of two sums, each from zero and in list order:
 #   its cross sum, over the pairs in which it is the second sphere and the first lies in an
@@ -182,8 +183,8 @@ def block_bounds(n, blocks):
 @nb.njit(cache=True)
 def segment_count(n):
     """How many segments n spheres are cut into: the largest power of two up to MAX_SEGMENTS
-    that leaves each SEGMENT_MIN spheres or more (less at most a CHUNK: the edges are rounded
-    to whole CHUNKs); one below 2 SEGMENT_MIN."""
+    that would leave each SEGMENT_MIN spheres or more if the spheres were shared evenly; one
+    below 2 SEGMENT_MIN."""
     k = 1
     while 2 * k <= MAX_SEGMENTS and n >= 2 * k * SEGMENT_MIN:
         k *= 2
@@ -191,9 +192,34 @@ def segment_count(n):
 
 
 @nb.njit(cache=True)
-def segment_bounds(n):
-    """The segments of n spheres: segment g is spheres bounds[g]..bounds[g + 1] - 1."""
-    return block_bounds(n, segment_count(n))
+def segment_bounds(start):
+    """The segments of the list ``start`` (sphere i's pairs are start[i]..start[i + 1] - 1):
+    segment g is spheres bounds[g]..bounds[g + 1] - 1, segment_count of them, cut on whole
+    CHUNKs where the pairs are shared most evenly (each edge the CHUNK edge nearest to
+    g / count of the pairs, the first of two as near).  By pairs, not spheres: the first
+    segment lists its pairs across the cell's wrap too, and the last none, so even counts
+    of spheres left the first about a third more pairs than the last, and the thread that
+    had it kept the other waiting.  A function of the list alone (never of the thread
+    count), like every number the segments decide."""
+    n = start.shape[0] - 1
+    count = segment_count(n)
+    total = start[n]
+    if count == 1 or total == 0:
+        return block_bounds(n, count)
+    edges = np.zeros(count + 1, np.int64)
+    edges[count] = n
+    chunks = (n + CHUNK - 1) // CHUNK
+    c = 0
+    for g in range(1, count):
+        target = g * total / count
+        # the CHUNK edge c CHUNK (c < chunks) whose start is nearest to target
+        while c + 1 < chunks and start[(c + 1) * CHUNK] <= target:
+            c += 1
+        best = c
+        if c + 1 < chunks and target - start[c * CHUNK] > start[(c + 1) * CHUNK] - target:
+            best = c + 1
+        edges[g] = max(best * CHUNK, edges[g - 1])
+    return edges
 
 
 @nb.njit(cache=True)
@@ -525,7 +551,7 @@ def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, h
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
     if buffers is None:
         # (rows made for this call; one segment, as below THREADED_FROM, has no cross pair)
-        segments = segment_bounds(n)
+        segments = segment_bounds(start)
         if segments.shape[0] > 2:
             rows_before, incoming_start, incoming = cross_rows(n, first, second, segments)
         else:

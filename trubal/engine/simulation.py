@@ -895,7 +895,7 @@ class Simulation:
         buf = self._threaded
         if buf is None or buf.start is not c.start or buf.bounds.shape[0] != blocks + 1 \
                 or buf.results.shape[1] != columns:
-            segments = segment_bounds(s.count)
+            segments = segment_bounds(c.start)
             rows_before, incoming_start, incoming = cross_rows(s.count, c.first, c.second,
                                                                segments)
             buf = BlockBuffers(block_bounds(s.count, blocks), c.start, incoming_start, incoming,
