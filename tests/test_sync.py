@@ -60,3 +60,29 @@ def test_everything_before_a_barrier_is_seen_after_it(parties):
     _rounds(sync, parties, 20_000, board, wrong)
     assert wrong.tolist() == [0] * parties
     assert sync[0] == 0 and sync[1] == 2 * 20_000     # no arrival left over, every round ran
+
+
+def _spinner():
+    from trubal.engine.sync import _spin_pause
+
+    def spin(n):
+        for _ in range(n):
+            _spin_pause()
+        return n
+    return numba.njit(spin)
+
+
+@pytest.mark.parametrize("hint", ["machine", None])
+def test_the_spin_wait_compiles_with_and_without_the_cpu_hint(monkeypatch, hint):
+    """The wait loop's hint is the machine's own where LLVM names one (x86 PAUSE), and
+    nothing elsewhere: an x86 intrinsic in the code would not compile for an ARM machine."""
+    import platform
+
+    from trubal.engine import sync
+    if hint is None:
+        monkeypatch.setattr(sync, "SPIN_HINT", None)
+    spin = _spinner()
+    assert spin(3) == 3
+    asm = spin.inspect_asm(spin.signatures[0])
+    x86 = platform.machine().lower() in ("x86_64", "amd64")
+    assert ("pause" in asm) == (x86 and hint is not None)

@@ -13,6 +13,8 @@ Only for loops whose every iteration runs on a thread of its own at the same tim
 blocks as numba's threads, none of them nested): an iteration that waits for one that has
 not started would wait forever.
 """
+import platform
+
 import numba as nb
 from llvmlite import ir
 from numba import types
@@ -67,13 +69,20 @@ def atomic_store(typingctx, arr, index, value):
     return (types.void(arr, index, value), codegen) if _fits(arr, index, value) else None
 
 
+# the CPU's wait-loop hint, where LLVM names one for this machine (x86 PAUSE); elsewhere the
+# wait spins without it (an x86 intrinsic does not compile for another target)
+SPIN_HINT = "llvm.x86.sse2.pause" if platform.machine().lower() in (
+    "x86_64", "amd64", "i386", "i686") else None
+
+
 @intrinsic
 def _spin_pause(typingctx):
-    """The CPU's hint that this is a wait loop (x86 PAUSE)."""
+    """The CPU's hint that this is a wait loop (SPIN_HINT; nothing where there is none)."""
     def codegen(context, builder, sig, args):
-        fn = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.VoidType(), []), "llvm.x86.sse2.pause")
-        builder.call(fn, [])
+        if SPIN_HINT is not None:
+            fn = cgutils.get_or_insert_function(
+                builder.module, ir.FunctionType(ir.VoidType(), []), SPIN_HINT)
+            builder.call(fn, [])
         return context.get_dummy_value()
     return types.void(), codegen
 
