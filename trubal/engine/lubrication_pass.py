@@ -481,10 +481,12 @@ def apply_pair_forces(radius, mass, first, second, dt, eta, method, params, work
             elif coef * dt > IMPLICIT_ABOVE * m_share:
                 n_implicit += 1
                 w = geo[p, 7]
-                a_other = ((force[j, 0] * nx + force[j, 1] * ny + force[j, 2] * nz) / mass[j]
-                           - (force[i, 0] * nx + force[i, 1] * ny + force[i, 2] * nz) / mass[i])
-                _h, w_new, f_avg = implicit_normal_gap_update(ri, rj, m_share, h0, w, a_other, dt,
-                                                              eta, hmin, hmax)
+                a_other = ((force[j, 0] * nx + force[j, 1] * ny + force[j, 2] * nz)
+                           / mass[j]
+                           - (force[i, 0] * nx + force[i, 1] * ny + force[i, 2] * nz)
+                           / mass[i])
+                _h, w_new, f_avg = implicit_normal_gap_update(ri, rj, m_share, h0, w, a_other,
+                                                              dt, eta, hmin, hmax)
                 f = f_avg
                 if method != M_CLOSED:
                     # the method's force beyond the squeeze (rotation, sliding); a shortfall (a
