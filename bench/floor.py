@@ -221,9 +221,7 @@ def pass_variants(name="3000"):
     import copy
 
     from trubal.engine import laws
-    from trubal.engine.contact import (CHUNK, block_bounds, contact_pass, cross_rows,
-                                       result_columns, segment_bounds, tally_shape)
-    from trubal.engine.records import BlockBuffers
+    from trubal.engine.contact import block_buffers, contact_pass, result_columns
     from .performance import compacted, settled
     base = compacted(3000)
     sim = copy.deepcopy(base if name == "3000" else settled(base, 2))
@@ -258,12 +256,7 @@ def pass_variants(name="3000"):
         start = np.searchsorted(first, np.arange(n + 1))
         # the rows of the pairs between segments, made once as a run makes them at a rebuild
         # (contact_pass without them would make them at every call)
-        segments = segment_bounds(start)
-        rows_before, incoming_start, incoming = cross_rows(n, first, second, segments)
-        rows = BlockBuffers(block_bounds(n, 1), start, incoming_start, incoming,
-                            np.zeros((incoming.shape[0], result_columns(False))),
-                            np.zeros(tally_shape(n)), np.zeros((-(-n // CHUNK), 2)), segments,
-                            rows_before)
+        rows = block_buffers(start, first, second, 1, result_columns(False))
         return lambda: contact_pass(s.position, s.velocity, s.angular_velocity, s.radius,
                                     s.surface_type, start, first, second, h, kl, 0.0, 0, s.mass,
                                     counts, counts, cell.lengths, cell.shear_step,

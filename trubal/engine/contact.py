@@ -25,6 +25,7 @@ from .laws.dashpots import IMPLICIT, implicit_share
 from .laws.kinematics import centre_velocity, contact_point_velocity
 from .laws.linear import spring_normal_force
 from .periodic import branch_vector, minimum_image
+from .records import BlockBuffers
 
 
 # error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
@@ -255,6 +256,19 @@ def cross_rows(n, first, second, segments):
             fill[k] += 1
             row += 1
     return rows_before, incoming_start, incoming
+
+
+def block_buffers(start, first, second, blocks, columns):
+    """The threads' records.BlockBuffers for a list (``start``, ``first``, ``second``) and
+    ``blocks`` sphere blocks: its segments, their cross rows, and scratch for rows of
+    ``columns`` (result_columns), the pair chunks' tallies and motion's chunks.  Made once
+    per list, as a run makes them at each rebuild."""
+    n = start.shape[0] - 1
+    segments = segment_bounds(start)
+    rows_before, incoming_start, incoming = cross_rows(n, first, second, segments)
+    return BlockBuffers(block_bounds(n, blocks), start, incoming_start, incoming,
+                        np.zeros((incoming.shape[0], columns)), np.zeros(tally_shape(n)),
+                        np.zeros(((n + CHUNK - 1) // CHUNK, 2)), segments, rows_before)
 
 
 @nb.njit(cache=True, inline="always")

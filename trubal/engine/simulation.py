@@ -20,7 +20,6 @@ from .cycle_prep import SceneSummary, scene_summary
 from .fluid import FluidWork
 from .plan import OVERLAP_LIMIT, RunPlan, Watch
 from .recovery import Checkpoint, Recovery
-from .records import BlockBuffers
 from .laws.dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
 from .laws.dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
 from .laws.dashpots import explicit_dashpot_load
@@ -886,8 +885,7 @@ class Simulation:
         s, c = self.scene.spheres, self.scene.contacts
         if s.count < THREADED_FROM:
             return None
-        from .contact import (CHUNK, block_bounds, cross_rows, result_columns, segment_bounds,
-                              tally_shape)
+        from .contact import block_buffers, result_columns
         d = self.scene.damping
         # (a row counts its contact only for the implicit dashpots, which count them)
         columns = result_columns(d.stiffness_coefficient > 0.0
@@ -895,14 +893,7 @@ class Simulation:
         buf = self._threaded
         if buf is None or buf.start is not c.start or buf.bounds.shape[0] != blocks + 1 \
                 or buf.results.shape[1] != columns:
-            segments = segment_bounds(c.start)
-            rows_before, incoming_start, incoming = cross_rows(s.count, c.first, c.second,
-                                                               segments)
-            buf = BlockBuffers(block_bounds(s.count, blocks), c.start, incoming_start, incoming,
-                               np.zeros((incoming.shape[0], columns)),
-                               np.zeros(tally_shape(s.count)),
-                               np.zeros(((s.count + CHUNK - 1) // CHUNK, 2)), segments,
-                               rows_before)
+            buf = block_buffers(c.start, c.first, c.second, blocks, columns)
             self._threaded = buf
         return buf
 
