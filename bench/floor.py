@@ -252,14 +252,13 @@ def pass_variants(name="3000"):
     def whole(first, second, history):
         h = history.copy()
         force, moment, stress = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((3, 3))
-        counts = np.zeros(n, np.int64)
         start = np.searchsorted(first, np.arange(n + 1))
         # the rows of the pairs between segments, made once as a run makes them at a rebuild
         # (contact_pass without them would make them at every call)
         rows = block_buffers(start, first, second, 1, result_columns(False))
         return lambda: contact_pass(s.position, s.velocity, s.angular_velocity, s.radius,
                                     s.surface_type, start, first, second, h, kl, 0.0, 0, s.mass,
-                                    counts, counts, cell.lengths, cell.shear_step,
+                                    None, None, cell.lengths, cell.shear_step,
                                     cell.strain_rate, 1e-3, force, moment, stress, rows)
 
     only = [np.ascontiguousarray(a[touch]) for a in (c.first, c.second, c.history)]
@@ -270,7 +269,7 @@ def pass_variants(name="3000"):
         force = np.zeros((n, 3))
         t = timed(lambda: law(s.position, s.velocity, s.angular_velocity,
                                        s.radius, s.surface_type, only[0], only[1], h, kl,
-                                       s.mass, np.zeros(n, np.int64), cell.lengths,
+                                       s.mass, None, cell.lengths,
                                        cell.shear_step, cell.strain_rate, 1e-3, force))
         key = f"law, {step} contact(s) an iteration"
         out[key] = min(out.get(key, t), t)

@@ -262,12 +262,11 @@ def test_contact_pass_beside_phase_one_gives_the_same_numbers_for_any_split(meth
     lub = sc.lubrication
     dt = sim.time_step()
     npairs = c.first.shape[0]
-    none = np.zeros(0, np.int64)
 
     def contact_args():
         return (s.position, s.velocity, s.angular_velocity, s.radius, s.surface_type, c.start,
                 c.first, c.second, c.history.copy(), laws.kernel_laws(mat.tables, None), 0.0,
-                0, s.mass, none, none, cell.lengths, cell.shear_step, cell.strain_rate, dt,
+                0, s.mass, None, None, cell.lengths, cell.shear_step, cell.strain_rate, dt,
                 np.zeros_like(s.force), np.zeros_like(s.moment), np.zeros((3, 3)))
 
     lub_args = (float(lub.viscosity), int(lub.method), int(lub.grid), params)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trubal.engine import simulation as simmod
-from trubal.engine.stepper import STAT_KINETIC, STAT_LOOP
+from trubal.engine.stepper import STAT_KINETIC, STAT_LOOP, STATUS_UNCARRIED, run_steps
 from helpers import lattice
 
 
@@ -184,6 +184,34 @@ def test_every_dashpot_variant_gives_the_serial_bits(scene, dashpot, monkeypatch
     assert not np.array_equal(undamped.scene.spheres.velocity, serial.scene.spheres.velocity)
 
 
+@pytest.mark.parametrize("dashpot", ["implicit", "normal"])
+def test_only_the_implicit_dashpots_carry_contact_counts(scene, dashpot):
+    """Each sphere's contacts are counted only for the implicit dashpots, which use them: the
+    run plan hands the step loop no counts otherwise (so its passes compile without
+    counting), and the loop refuses counts that disagree with the settings instead of
+    running without them."""
+    sim = copy.deepcopy(scene)
+    sim.set_damping(0.05, 1.0, 1, 0, dashpot)
+    sim.cycle(3)
+    plan = sim._plan
+    if dashpot == "normal":
+        assert plan.counts is None
+        wrong = np.zeros((2, sim.scene.spheres.count), np.int64)
+    else:
+        # one row holds the last step's counts: the pairs with a normal force, each sphere's
+        c = sim.scene.contacts
+        on = c.normal_force > 0.0
+        n = sim.scene.spheres.count
+        touching = np.bincount(c.first[on], minlength=n) + np.bincount(c.second[on],
+                                                                       minlength=n)
+        assert touching.sum() > n
+        assert any(np.array_equal(row, touching) for row in plan.counts)
+        wrong = None
+    assert run_steps(1, *plan.args[:-1], wrong) == (0, STATUS_UNCARRIED)
+
+
+two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                                 reason="needs two threads")
 two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                  reason="needs two threads")
 

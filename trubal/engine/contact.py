@@ -11,21 +11,80 @@ None there, and numba compiles a pass without its code.
 Forces are "on j from i"; the branch vector d points from i to j.  The stress sum collects
 F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sign).  The
 implicit dashpots need each sphere's contacts of the previous step (count_prev; counted into
-count_next).
+count_next).  A scene without them passes None for both, and numba compiles the passes without
+any counting (contact_share, count_contact: the counts' branches cost the pass about a tenth
+even untaken).
 """
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 from .lanes import (WIDTH, from_tuple, gather, gather_table, lane, lanes_below, lanes_upto,
-                    sel, sqrt, take, zero_like, zeros)
+                    sel, sqrt, take, zeros)
 from .laws import (NORMAL, SHEAR, T_FRICTION, T_NORMAL_STIFFNESS, T_SHEAR_STIFFNESS,
                    ContactLaws, carry, clear_pair, in_lanes, pair_law,
                    spring_and_dashpot_forces, touching_before)
-from .laws.dashpots import IMPLICIT, implicit_share
+from .laws.dashpots import implicit_share
 from .laws.kinematics import centre_velocity, contact_point_velocity
 from .laws.linear import spring_normal_force
 from .periodic import branch_vector, minimum_image
 from .records import BlockBuffers
+
+
+# ----- the implicit dashpots' contact counts: None when the scene has none ------------------
+# (overloads numba compiles apart, which LLVM inlines: with inline="always", numba's own
+# inlining of them into pair_contact gave wrong numbers, Hertz's normal forces all zero;
+# tests/test_threads.py)
+def contact_share(count_prev, i, j, mass, dt):
+    """The implicit dashpots' share (dashpots.implicit_share) of pair (i, j), or of the lanes'
+    pairs (i, j index tuples); 0 without counts."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(contact_share)
+def _contact_share(count_prev, i, j, mass, dt):
+    in_lanes = isinstance(i, types.UniTuple)
+    if isinstance(count_prev, types.NoneType):
+        if in_lanes:
+            return lambda count_prev, i, j, mass, dt: zeros()
+        return lambda count_prev, i, j, mass, dt: 0.0
+    if in_lanes:
+        return lambda count_prev, i, j, mass, dt: implicit_share(
+            from_tuple(take(count_prev, i)), from_tuple(take(count_prev, j)),
+            from_tuple(take(mass, i)), from_tuple(take(mass, j)), dt)
+    return lambda count_prev, i, j, mass, dt: implicit_share(count_prev[i], count_prev[j],
+                                                             mass[i], mass[j], dt)
+
+
+def count_contact(count_next, i, touched):
+    """Count a contact (touched: 1 or 0) of sphere i; nothing without counts."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(count_contact)
+def _count_contact(count_next, i, touched):
+    if isinstance(count_next, types.NoneType):
+        return lambda count_next, i, touched: None
+
+    def add(count_next, i, touched):
+        count_next[i] += int(touched)
+    return add
+
+
+def clear_count(count_next, i):
+    """Sphere i's count from zero; nothing without counts."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(clear_count)
+def _clear_count(count_next, i):
+    if isinstance(count_next, types.NoneType):
+        return lambda count_next, i: None
+
+    def clear(count_next, i):
+        count_next[i] = 0
+    return clear
 
 
 # error_model='numpy': no zero-division checks in the hot loop (the step loop checks the stress
@@ -59,9 +118,7 @@ def pair_contact(p, pos, vel, angvel, radius, surface_type, first, second, histo
                                  strain_rate[2], 2.0 * strain_rate[3])
     vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri, rj,
                                         nx, ny, nz)
-    share = 0.0
-    if beta > 0.0 and dashpot_mode == IMPLICIT:
-        share = implicit_share(count_prev[i], count_prev[j], mass[i], mass[j], dt)
+    share = contact_share(count_prev, i, j, mass, dt)
     state, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz = pair_law(
         p, i, j, np.uint64(surface_type[i]), np.uint64(surface_type[j]), history, laws, ri,
         rj, nx, ny, nz, overlap, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, beta, dashpot_mode,
@@ -110,11 +167,7 @@ def lane_contacts(pp, pos, vel, angvel, radius, surface_type, first, second, his
                                  2.0 * strain_rate[3])
     vx, vy, vz = contact_point_velocity(vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, ri, rj,
                                         nx, ny, nz)
-    share = zero_like(dx)
-    if beta > 0.0 and dashpot_mode == IMPLICIT:
-        share = implicit_share(from_tuple(take(count_prev, ii)),
-                               from_tuple(take(count_prev, jj)), from_tuple(take(mass, ii)),
-                               from_tuple(take(mass, jj)), dt)
+    share = contact_share(count_prev, ii, jj, mass, dt)
     ti = take(surface_type, ii)
     tj = take(surface_type, jj)
     kn = gather_table(tables, T_NORMAL_STIFFNESS, ti, tj)
@@ -312,13 +365,11 @@ def _share(q, row, i, j, seg_hi, fx, fy, fz, mjx, mjy, mjz, mix, miy, miz, touch
     force[i, 1] -= fy
     force[i, 2] -= fz
     add_row(moment, i, mix, miy, miz)
-    if counting:
-        count_next[i] += int(touched)
+    count_contact(count_next, i, touched)
     if j < seg_hi:
         add_row(force, j, fx, fy, fz)
         add_row(moment, j, mjx, mjy, mjz)
-        if counting:
-            count_next[j] += int(touched)
+        count_contact(count_next, j, touched)
         return row
     return _share_cross(row, j, fx, fy, fz, mjx, mjy, mjz, touched, counting, count_next,
                         results)
@@ -406,7 +457,7 @@ def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, fi
     list order: cross_rows); the segment's spheres' contact counts (counting) set likewise;
     each pair chunk's tallies in tally[chunk] (per lane; tally_shape).  Where the laws run
     in lanes (laws.in_lanes) the pairs are computed lanes.WIDTH at a time (lane_contacts)."""
-    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    counting = count_next is not None
     lanes = in_lanes(laws)
     tables = laws[0]
     n = np.uint64(start.shape[0] - 1)
@@ -418,8 +469,7 @@ def segment_pairs(g, segments, pos, vel, angvel, radius, surface_type, start, fi
         for a in range(3):
             force[i, a] = 0.0
             moment[i, a] = 0.0
-        if counting:
-            count_next[i] = 0
+        clear_count(count_next, i)
     chunk = np.uint64(CHUNK)
     for c in range(seg_lo // chunk, (seg_hi + chunk - np.uint64(1)) // chunk):
         lo = np.uint64(start[c * chunk])
@@ -544,8 +594,7 @@ def sphere_sums(lo, hi, incoming_start, incoming, results, counting, count_next,
         moment[i, 0] = mx + moment[i, 0]
         moment[i, 1] = my + moment[i, 1]
         moment[i, 2] = mz + moment[i, 2]
-        if counting:
-            count_next[i] += int(touching)
+        count_contact(count_next, i, touching)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -554,15 +603,16 @@ def contact_pass(pos, vel, angvel, radius, surface_type, start, first, second, h
                  strain_rate, dt, force, moment, stress_sum, buffers=None):
     """Set every sphere's contact force and moment for one step, on one thread.  ``start``,
     ``first``, ``second``: the pair list, sorted by first sphere (neighbors); ``history``: the
-    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws(); ``count_next``: set
-    to each sphere's contacts where the implicit dashpots count them; ``buffers``: None, or
+    pairs' history (laws.HISTORY_COLUMNS); ``laws``: laws.kernel_laws(); ``count_prev``,
+    ``count_next``: None, or (for the implicit dashpots) each sphere's contacts of the last
+    step and, set here, of this one; ``buffers``: None, or
     the threads' records.BlockBuffers, whose cross rows the pass then uses (the same bits
     either way).
 
     Returns (number of contacts, number sliding, largest overlap / smaller radius)."""
     n = pos.shape[0]
     tally = np.zeros(tally_shape(n))
-    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    counting = count_next is not None
     if buffers is None:
         # (rows made for this call; one segment, as below THREADED_FROM, has no cross pair)
         segments = segment_bounds(start)
@@ -616,7 +666,7 @@ def contact_pass_blocks(bounds, segments, rows_before, incoming_start, incoming,
     (cross pairs, result_columns) scratch; ``tally``: tally_shape scratch.  Returns what
     contact_pass returns."""
     blocks = bounds.shape[0] - 1
-    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    counting = count_next is not None
     # (numba's parallel loops cannot take a tuple within a tuple: laws is unpacked outside
     # them and packed again inside)
     tables, hertz_arrays, roll = laws

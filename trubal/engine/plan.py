@@ -9,6 +9,7 @@ import numpy as np
 from . import effects, laws
 from . import walls as wall_logic
 from .errors import Note
+from .laws.dashpots import IMPLICIT
 from .records import CellArrays, FluidSettings, PairArrays, SphereArrays, WallState
 from .stepper import (N_RUN, N_SERVO, N_STATS, RUN_CELL, RUN_SERVO_ACTIVE, RUN_SERVO_VALUES,
                       RUN_STATS, RUN_THREADS, STAT_KINETIC, STAT_SERVO_SWINGS)
@@ -20,7 +21,8 @@ class RunPlan:
     __slots__ = ("scene", "targets", "at", "dt", "rmax", "numbers", "laws", "hertz_on",
                  "held", "gravity", "lubrication", "sorting", "scalars", "skin", "reach",
                  "fixity", "walls", "has_fixity", "step_per_mass", "threaded", "alpha", "beta",
-                 "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch", "effects")
+                 "dashpot", "stats", "args", "entry", "synced", "has_zero", "watch", "effects",
+                 "counts")
 
     def __init__(self, scene, targets, dt, summary, values, active, fluid, lanes):
         """``summary``: the cycle_prep.SceneSummary; ``values``, ``active``: the servo's
@@ -52,6 +54,9 @@ class RunPlan:
         self.alpha = d.mass_coefficient
         self.beta = d.stiffness_coefficient
         self.dashpot = d.dashpot
+        # each sphere's contacts (this step's, the next's) for the implicit dashpots alone:
+        # None compiles the passes without counting
+        self.counts = None
         self.entry = None
         self.synced = False
 
@@ -75,6 +80,11 @@ class RunPlan:
             # (the same divisions motion made: the same bits)
             self.step_per_mass = np.stack((self.dt / s.mass, self.dt / s.inertia), axis=1)
         self.threaded = threaded
+        if self.beta > 0.0 and self.dashpot == IMPLICIT:
+            if self.counts is None or self.counts.shape[1] != s.count:
+                self.counts = np.zeros((2, s.count), np.int64)
+        else:
+            self.counts = None
         if self.lubrication is not None:   # the work array follows the list
             self.lubrication = self.lubrication._replace(work=fluid_work)
         # run_steps' arguments after the step count: the arrays are the scene's own, which
@@ -91,7 +101,7 @@ class RunPlan:
                          s.force, s.moment),
             PairArrays(c.start, c.first, c.second, c.history, c.drift),
             CellArrays(cell.lengths, cell.strain_rate, scene.stress),
-            self.laws, self.gravity, self.lubrication, self.walls, self.threaded)
+            self.laws, self.gravity, self.lubrication, self.walls, self.threaded, self.counts)
         self.synced = False
 
     def effects_on(self, scene):

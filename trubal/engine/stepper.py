@@ -15,6 +15,8 @@ no gravity code in its loop.
 """
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import overload
 
 from .contact import (R_TOUCHING, chunk_share, contact_pass, contact_pass_blocks, segment_pairs,
                       sphere_sums, tally_totals)
@@ -73,6 +75,38 @@ RUN_SERVO_VALUES = RUN_STATS + N_STATS
 RUN_SERVO_ACTIVE = RUN_SERVO_VALUES + N_SERVO
 RUN_STRESS_SUM = RUN_SERVO_ACTIVE + N_SERVO
 N_RUN = RUN_STRESS_SUM + 9
+
+
+def _count_rows(counts):
+    """(this step's counts, the next step's): counts' rows, or (None, None)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_count_rows)
+def _count_rows_overload(counts):
+    if isinstance(counts, types.NoneType):
+        return lambda counts: (None, None)
+    return lambda counts: (counts[0], counts[1])
+
+
+def _recount(count, first, second, history):
+    """Each sphere's contacts now, from the pairs' normal forces, into count (nothing for
+    None)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_recount)
+def _recount_overload(count, first, second, history):
+    if isinstance(count, types.NoneType):
+        return lambda count, first, second, history: None
+
+    def recount(count, first, second, history):
+        count[:] = 0
+        for p in range(first.shape[0]):
+            if history[p, NORMAL] > 0.0:
+                count[first[p]] += 1
+                count[second[p]] += 1
+    return recount
 
 
 @nb.njit(cache=True)
@@ -152,7 +186,7 @@ def _strain_of_step(strain_rate, dt):
 
 @nb.njit(cache=True)
 def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubrication,
-              walls=None, threaded=None):
+              walls=None, threaded=None, counts=None):
     """``numbers``: the run's numbers (RUN_* above: settings, the cell's scalars, the stats
     this loop fills, the servo's targets); ``spheres``, ``pairs``, ``cell``: the records of
     records.py (the pairs' history: laws.HISTORY_COLUMNS); ``laws``: the contact laws' tables
@@ -160,7 +194,9 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
     ``lubrication``: None or a records.FluidSettings; ``walls``: None or a records.WallState;
     ``threaded``: None for the serial passes, else a records.BlockBuffers: the contact pass
     and motion then run over its blocks (the same bits as the serial passes for any number of
-    blocks)."""
+    blocks); ``counts``: None, or a (2, spheres) int64 scratch for each sphere's contacts in
+    this step and the last, where the implicit dashpots need them (and only there: without,
+    the passes are compiled with no counting)."""
     (pos, vel, angvel, rotation, radius, mass, inertia, step_per_mass, surface_type, fixity,
      force, moment) = spheres
     start, first, second, history, drift = pairs
@@ -178,17 +214,10 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
     # contacts per sphere, needed only by the implicit dashpots
     n = pos.shape[0]
     counting = beta > 0.0 and dashpot_mode == IMPLICIT
-    # (no allocation when they are not: each costs a `c 1` some 50 ns)
-    if counting:
-        count_prev = np.zeros(n, np.int64)
-        count_next = np.zeros(n, np.int64)
-    else:
-        count_prev = count_next = first[:0]
-    if counting:
-        for p in range(first.shape[0]):
-            if history[p, NORMAL] > 0.0:
-                count_prev[first[p]] += 1
-                count_prev[second[p]] += 1
+    if counting != (counts is not None):
+        return 0, STATUS_UNCARRIED      # (counts where none are needed, or none: the plan's bug)
+    count_prev, count_next = _count_rows(counts)
+    _recount(count_prev, first, second, history)
     if counting and threaded is not None and threaded.results.shape[1] <= R_TOUCHING:
         return 0, STATUS_UNCARRIED      # (rows without the count: a bug in the plan)
     # a block per thread: the whole run in one parallel loop (threads meet at barriers), when
@@ -369,7 +398,7 @@ def _run_blocks(max_steps, numbers, spheres, pairs, cell, laws, gravity, threade
     for k in range(blocks + 1):
         sphere_share[k] = (bounds[k] + CHUNK - 1) // CHUNK
     tables, hertz_arrays, roll = laws
-    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    counting = count_a is not None     # (run_steps checked it against the settings)
     for b in nb.prange(blocks):
         lead = b == 0
         block_laws = ContactLaws(tables, hertz_arrays, roll)
