@@ -212,8 +212,6 @@ def test_only_the_implicit_dashpots_carry_contact_counts(scene, dashpot):
 
 two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
                                  reason="needs two threads")
-two_threads = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
-                                 reason="needs two threads")
 
 
 def with_effects(scene):

@@ -12,8 +12,8 @@ Forces are "on j from i"; the branch vector d points from i to j.  The stress su
 F (x) d over contacts; the cell stress is -sum/V (tension positive, TRUBAL's sign).  The
 implicit dashpots need each sphere's contacts of the previous step (count_prev; counted into
 count_next).  A scene without them passes None for both, and numba compiles the passes without
-any counting (contact_share, count_contact: the counts' branches cost the pass about a tenth
-even untaken).
+any counting (contact_share, count_contact, clear_count: the counts' branches slowed the pass
+even untaken; docs/performance.md).
 """
 import numba as nb
 import numpy as np
