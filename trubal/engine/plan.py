@@ -9,7 +9,7 @@ import numpy as np
 from . import effects, laws
 from . import walls as wall_logic
 from .errors import Note
-from .laws.dashpots import IMPLICIT
+from .laws.dashpots import counts_contacts
 from .records import CellArrays, FluidSettings, PairArrays, SphereArrays, WallState
 from .stepper import (N_RUN, N_SERVO, N_STATS, RUN_CELL, RUN_SERVO_ACTIVE, RUN_SERVO_VALUES,
                       RUN_STATS, RUN_THREADS, STAT_KINETIC, STAT_SERVO_SWINGS)
@@ -80,7 +80,7 @@ class RunPlan:
             # (the same divisions motion made: the same bits)
             self.step_per_mass = np.stack((self.dt / s.mass, self.dt / s.inertia), axis=1)
         self.threaded = threaded
-        if self.beta > 0.0 and self.dashpot == IMPLICIT:
+        if counts_contacts(self.beta, self.dashpot):
             if self.counts is None or self.counts.shape[1] != s.count:
                 self.counts = np.zeros((2, s.count), np.int64)
         else:

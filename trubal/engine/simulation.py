@@ -22,7 +22,7 @@ from .plan import OVERLAP_LIMIT, RunPlan, Watch
 from .recovery import Checkpoint, Recovery
 from .laws.dashpots import EXPLICIT_DASHPOT_LIMITS, IMPLICIT as IMPLICIT_DASHPOT
 from .laws.dashpots import NAMES as DASHPOT_NAMES, VARIANTS as DASHPOT_VARIANTS
-from .laws.dashpots import explicit_dashpot_load
+from .laws.dashpots import counts_contacts, explicit_dashpot_load
 from .errors import RANGE_QUANTITIES  # noqa: F401 (the engine's errors, for their callers)
 from .errors import EngineError, InstabilityError, Note, OutOfRange  # noqa: F401
 from .generate import place_spheres
@@ -887,9 +887,8 @@ class Simulation:
             return None
         from .contact import block_buffers, result_columns
         d = self.scene.damping
-        # (a row counts its contact only for the implicit dashpots, which count them)
-        columns = result_columns(d.stiffness_coefficient > 0.0
-                                 and d.dashpot == IMPLICIT_DASHPOT)
+        # (a row counts its contact only where the dashpots count them)
+        columns = result_columns(counts_contacts(d.stiffness_coefficient, d.dashpot))
         buf = self._threaded
         if buf is None or buf.start is not c.start or buf.bounds.shape[0] != blocks + 1 \
                 or buf.results.shape[1] != columns:

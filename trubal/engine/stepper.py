@@ -22,7 +22,7 @@ from .contact import (R_TOUCHING, chunk_share, contact_pass, contact_pass_blocks
                       sphere_sums, tally_totals)
 from .effects import BLOCKS_CARRY, PHASES_CARRY
 from .laws import NORMAL, ContactLaws
-from .laws.dashpots import IMPLICIT
+from .laws.dashpots import counts_contacts
 from .gravity import add_gravity
 from .lubrication_pass import apply_pair_forces, contact_and_pair_forces, pair_forces
 from .squeeze_network import scratch_arrays as network_scratch
@@ -213,7 +213,7 @@ def run_steps(max_steps, numbers, spheres, pairs, cell, laws, gravity, lubricati
             any_servo = True
     # contacts per sphere, needed only by the implicit dashpots
     n = pos.shape[0]
-    counting = beta > 0.0 and dashpot_mode == IMPLICIT
+    counting = counts_contacts(beta, dashpot_mode)
     if counting != (counts is not None):
         return 0, STATUS_UNCARRIED      # (counts where none are needed, or none: the plan's bug)
     count_prev, count_next = _count_rows(counts)

@@ -77,6 +77,13 @@ LAW = Law(
 )
 
 
+@nb.njit(cache=True)
+def counts_contacts(beta, mode):
+    """Whether the dashpots need each sphere's contacts of the last step (implicit_share):
+    the implicit ones, with the damping's stiffness part on."""
+    return beta > 0.0 and mode == IMPLICIT
+
+
 @nb.njit(cache=True, inline="always")
 def implicit_share(count_i, count_j, mass_i, mass_j, dt):
     """dt (Zi/mi + Zj/mj): the implicit dashpots' share of the two spheres' mass, from their
